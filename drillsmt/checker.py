@@ -1,0 +1,200 @@
+"""From an archive to verdicts: the only place a verdict is decided.
+
+Reads a file, elaborates each entry, asks the logic for its goals, asks the
+back end about each obligation, and decides the entry's verdict by the rules
+in ``verdict.Verdict``. ``refuted`` needs an obligation on an exact path
+(no invariant, cut or weakening on it) whose solver model is rational, makes
+every hypothesis true and the goal false in exact arithmetic, and whose
+solved flows keep their domain on the whole interval. Reports and the CLI
+only read the results.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+from fractions import Fraction
+from typing import Dict, List, Optional, Tuple
+
+from .backends import z3backend
+from .errors import DrillsmtError, KyxSyntaxError, Unsupported
+from .frontend import ir
+from .frontend.elaborate import elaborate
+from .frontend.parser import parse_archive
+from .frontend.walk import substitute
+from .logic import evaluate
+from .logic.obligations import AnyOf, Obligation
+from .logic.rules import generate
+from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
+
+DEFAULT_TIMEOUT = 10.0
+
+
+def read_text(path: str) -> str:
+    if os.path.isdir(path):
+        raise DrillsmtError(f"{path}: is a directory, expected a .kyx file")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as e:
+        raise DrillsmtError(f"{path}: cannot read: {e.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        text = data[: e.start].decode("utf-8", "replace")
+        line = text.count("\n") + 1
+        col = e.start - (text.rfind("\n") + 1) + 1
+        raise KyxSyntaxError(path, line, col, "UTF-8 text",
+                             f"byte 0x{data[e.start]:02x}") from None
+
+
+def check_file(path: str, timeout: float = DEFAULT_TIMEOUT) -> List[EntryResult]:
+    t0 = time.perf_counter()
+    try:
+        text = read_text(path)
+        archive = parse_archive(text, path)
+    except DrillsmtError as e:
+        return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
+    return [check_entry(path, text, archive, e, timeout) for e in archive.entries]
+
+
+def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEOUT):
+    try:
+        archive = parse_archive(text, file)
+    except DrillsmtError as e:
+        return [EntryResult(file, "", Verdict.ERROR, 0.0, str(e))]
+    return [check_entry(file, text, archive, e, timeout) for e in archive.entries]
+
+
+def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
+                timeout: float = DEFAULT_TIMEOUT) -> EntryResult:
+    t0 = time.perf_counter()
+    try:
+        model = elaborate(entry, file, text, archive.shared_definitions)
+    except DrillsmtError as e:
+        return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0, str(e))
+    try:
+        goals = generate(model)
+    except Unsupported as e:
+        return EntryResult(file, entry.name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
+                           f"unsupported: {e.construct}")
+    except Exception as e:  # a bug in drillsmt: say so, never "proved"
+        return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
+                           f"internal error (please report): {type(e).__name__}: {e}")
+    notes: List[str] = []
+    ok, results = _run(goals, timeout, notes)
+    return _decide(file, entry.name, results, notes, time.perf_counter() - t0)
+
+
+def _solve(ob: Obligation, timeout: float, option: str) -> ObligationResult:
+    if ob.failure:
+        return ObligationResult(ob, "failed", 0.0, ob.failure, option=option)
+    r = z3backend.check_valid(ob.hypotheses, ob.goal, timeout)
+    return ObligationResult(ob, r.status, r.seconds, r.reason, r.model, option=option,
+                            solver=r.solver)
+
+
+def _run(goals, timeout: float, notes: List[str], option: str = "") -> Tuple[bool, list]:
+    """Solve a goal tree. An AnyOf takes its first option whose obligations
+    are all valid; the options tried before it are kept, marked unused."""
+    ok, out = True, []
+    for g in goals:
+        if isinstance(g, Obligation):
+            res = _solve(g, timeout, option)
+            out.append(res)
+            ok = ok and res.status == "valid"
+            continue
+        tried, chosen = [], None
+        for label, sub in g.options:
+            sub_ok, sub_res = _run(sub, timeout, notes, label)
+            if sub_ok:
+                chosen = (label, sub_res)
+                break
+            tried.append((label, sub_res))
+        if chosen is not None:
+            out += [replace(r, used=False) for _, rs in tried for r in rs]
+            out += chosen[1]
+            if g.label == "loop invariant":
+                notes.append(f"loop invariant: used {chosen[0]}")
+            elif tried:
+                notes.append(f"{g.label} on {chosen[1][0].obligation.branch}: "
+                             f"{', '.join(t for t, _ in tried)} failed, {chosen[0]} proved it")
+        else:
+            ok = False
+            for _, rs in tried:
+                out += rs
+    return ok, out
+
+
+def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
+            seconds: float) -> EntryResult:
+    live = [r for r in results if r.used]
+    # An AnyOf that failed keeps every option's results as "used": the
+    # verdict then looks at all of them.
+    bad = [r for r in live if r.status in ("invalid", "failed")]
+    unknown = [r for r in live if r.status == "unknown"]
+    for r in bad:
+        if r.status == "invalid":
+            genuine, why = confirm(r)
+            if genuine:
+                cex = Counterexample(r.obligation.id, r.obligation.branch, r.model, True, why)
+                return EntryResult(file, name, Verdict.REFUTED, seconds,
+                                   f"refuted: {r.obligation.rule} on {r.obligation.branch} has a "
+                                   f"real counterexample ({why})", tuple(results), cex,
+                                   tuple(notes))
+    if bad:
+        first = next((r for r in bad if r.status == "invalid"), bad[0])
+        cex = None
+        if first.status == "invalid":
+            _, why = confirm(first)
+            cex = Counterexample(first.obligation.id, first.obligation.branch, first.model,
+                                 False, why)
+        what = first.reason or ("invalid" if first.status == "invalid" else "failed")
+        return EntryResult(file, name, Verdict.UNPROVED, seconds,
+                           f"unproved: {first.obligation.id} {first.obligation.rule} on "
+                           f"{first.obligation.branch}: {what}", tuple(results), cex, tuple(notes))
+    if unknown:
+        u = unknown[0]
+        return EntryResult(file, name, Verdict.UNKNOWN, seconds,
+                           f"unknown: {u.obligation.id} {u.obligation.rule} on "
+                           f"{u.obligation.branch}: {u.reason}", tuple(results), None,
+                           tuple(notes))
+    return EntryResult(file, name, Verdict.PROVED, seconds,
+                       f"proved: {len(live)} obligations valid", tuple(results), None,
+                       tuple(notes))
+
+
+def confirm(r: ObligationResult) -> Tuple[bool, str]:
+    """Is this invalid obligation's model a real run violating the Problem?"""
+    ob = r.obligation
+    if r.reason:
+        return False, r.reason
+    if not ob.exact:
+        return False, "the path uses an invariant, cut or weakening: the model may be no real run"
+    if ob.goal is None:
+        return False, "no goal"
+    env: Dict[str, Fraction] = {}
+    for name, v in r.model:
+        if v.rational is None:
+            return False, f"the value of {name} is irrational; not confirmed exactly"
+        env[name] = v.rational
+    try:
+        if not all(evaluate.formula(h, env) for h in ob.hypotheses):
+            return False, "exact re-check: a hypothesis fails under the model"
+        if evaluate.formula(ob.goal, env):
+            return False, "exact re-check: the goal holds under the model"
+    except evaluate.NotExact as e:
+        return False, f"not exactly checkable: {e}"
+    for fc in ob.flow_checks:
+        if fc.duration not in env:
+            return False, "flow duration missing from the model"
+        fixed = {k: ir.Number(v) for k, v in env.items() if k != fc.time}
+        dom = substitute(fc.domain_at, fixed)
+        r_ = ir.Var(fc.time)
+        bounds = (ir.Cmp(">=", r_, ir.Number(Fraction(0))),
+                  ir.Cmp("<=", r_, ir.Number(env[fc.duration])))
+        res = z3backend.check_valid(bounds, dom, 10.0)
+        if res.status != "valid":
+            return False, "the ODE leaves its domain before the end of the run"
+    return True, "initial state and run checked in exact rational arithmetic"

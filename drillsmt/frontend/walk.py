@@ -1,0 +1,236 @@
+"""Walkers over the IR: free symbols, bound variables of programs, and
+capture-avoiding substitution.
+
+These are the only ways other layers take IR apart and rebuild it, so the
+subtle parts (renaming bound variables, ``old()``) live in one place and are
+tested once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable, Dict, Iterable, Set
+
+from . import ir
+
+
+def term_symbols(t: ir.Term, out: Set[str] | None = None) -> Set[str]:
+    """Names of 0-ary symbols (variables, constants) occurring in a term."""
+    out = set() if out is None else out
+    if isinstance(t, ir.Var):
+        out.add(t.name)
+    elif isinstance(t, (ir.Neg, ir.Old, ir.Differential)):
+        term_symbols(t.arg, out)
+    elif isinstance(t, ir.BinOp):
+        term_symbols(t.left, out)
+        term_symbols(t.right, out)
+    elif isinstance(t, ir.FuncApp):
+        for a in t.args:
+            term_symbols(a, out)
+    return out
+
+
+def free_symbols(node, out: Set[str] | None = None) -> Set[str]:
+    """Free 0-ary symbols of a term, formula or program (programs: every
+    symbol read or written)."""
+    out = set() if out is None else out
+    if isinstance(node, (ir.Number, ir.Var, ir.FuncApp, ir.Neg, ir.BinOp, ir.Old, ir.Differential)):
+        return term_symbols(node, out)
+    if isinstance(node, (ir.TrueF, ir.FalseF, ir.ProgramConst)):
+        return out
+    if isinstance(node, (ir.Cmp,)):
+        term_symbols(node.left, out)
+        term_symbols(node.right, out)
+    elif isinstance(node, ir.PredApp):
+        for a in node.args:
+            term_symbols(a, out)
+    elif isinstance(node, ir.Not):
+        free_symbols(node.arg, out)
+    elif isinstance(node, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+        free_symbols(node.left, out)
+        free_symbols(node.right, out)
+    elif isinstance(node, (ir.Forall, ir.Exists)):
+        inner = free_symbols(node.body)
+        out |= inner - set(node.vars)
+    elif isinstance(node, (ir.Box, ir.Diamond)):
+        free_symbols(node.program, out)
+        free_symbols(node.body, out)
+    elif isinstance(node, ir.Assign):
+        out.add(node.var)
+        term_symbols(node.term, out)
+    elif isinstance(node, ir.AssignAny):
+        out.add(node.var)
+    elif isinstance(node, ir.Test):
+        free_symbols(node.cond, out)
+    elif isinstance(node, (ir.Seq,)):
+        free_symbols(node.first, out)
+        free_symbols(node.second, out)
+    elif isinstance(node, ir.Choice):
+        free_symbols(node.left, out)
+        free_symbols(node.right, out)
+    elif isinstance(node, ir.Loop):
+        free_symbols(node.body, out)
+        for j in node.invariants:
+            free_symbols(j, out)
+    elif isinstance(node, ir.Dual):
+        free_symbols(node.program, out)
+    elif isinstance(node, ir.ODE):
+        for x, e in node.eqs:
+            out.add(x)
+            term_symbols(e, out)
+        if node.domain is not None:
+            free_symbols(node.domain, out)
+        for c in node.invariants:
+            free_symbols(c, out)
+    else:
+        raise TypeError(f"not an IR node: {node!r}")
+    return out
+
+
+def bound_vars(a: ir.Program) -> Set[str]:
+    """Variables a program may change (assigned, or evolved by an ODE)."""
+    if isinstance(a, (ir.Assign, ir.AssignAny)):
+        return {a.var}
+    if isinstance(a, ir.ODE):
+        return {x for x, _ in a.eqs}
+    if isinstance(a, ir.Seq):
+        return bound_vars(a.first) | bound_vars(a.second)
+    if isinstance(a, ir.Choice):
+        return bound_vars(a.left) | bound_vars(a.right)
+    if isinstance(a, (ir.Loop,)):
+        return bound_vars(a.body)
+    if isinstance(a, ir.Dual):
+        return bound_vars(a.program)
+    return set()
+
+
+def has_modality(f: ir.Formula) -> bool:
+    if isinstance(f, (ir.Box, ir.Diamond)):
+        return True
+    if isinstance(f, ir.Not):
+        return has_modality(f.arg)
+    if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+        return has_modality(f.left) or has_modality(f.right)
+    if isinstance(f, (ir.Forall, ir.Exists)):
+        return has_modality(f.body)
+    return False
+
+
+def map_term(t: ir.Term, leaf: Callable[[ir.Term], ir.Term | None]) -> ir.Term:
+    """Rebuild a term bottom-up; ``leaf(node)`` may replace any node
+    (return None to keep it and descend)."""
+    r = leaf(t)
+    if r is not None:
+        return r
+    if isinstance(t, (ir.Neg, ir.Old, ir.Differential)):
+        return replace(t, arg=map_term(t.arg, leaf))
+    if isinstance(t, ir.BinOp):
+        return replace(t, left=map_term(t.left, leaf), right=map_term(t.right, leaf))
+    if isinstance(t, ir.FuncApp):
+        return replace(t, args=tuple(map_term(a, leaf) for a in t.args))
+    return t
+
+
+def fresh_name(base: str, taken: Iterable[str]) -> str:
+    taken = set(taken)
+    stem = base.split("#")[0]
+    k = 1
+    while f"{stem}_{k}" in taken:
+        k += 1
+    return f"{stem}_{k}"
+
+
+def substitute(f, mapping: Dict[str, ir.Term]):
+    """Capture-avoiding substitution of terms for free 0-ary symbols in a
+    first-order term or formula. Bound variables of quantifiers that would
+    capture a symbol of a substituted term are renamed first. ``old(e)`` is
+    left alone (see ``resolve_old``). Modalities are refused: programs are
+    executed symbolically, never substituted into."""
+    if not mapping:
+        return f
+    if isinstance(f, (ir.Number, ir.Var, ir.FuncApp, ir.Neg, ir.BinOp, ir.Old, ir.Differential)):
+        def leaf(t):
+            if isinstance(t, ir.Var) and t.name in mapping:
+                return mapping[t.name]
+            if isinstance(t, ir.Old):
+                return t
+            return None
+        return map_term(f, leaf)
+    if isinstance(f, (ir.TrueF, ir.FalseF)):
+        return f
+    if isinstance(f, ir.Cmp):
+        return replace(f, left=substitute(f.left, mapping), right=substitute(f.right, mapping))
+    if isinstance(f, ir.PredApp):
+        return replace(f, args=tuple(substitute(a, mapping) for a in f.args))
+    if isinstance(f, ir.Not):
+        return replace(f, arg=substitute(f.arg, mapping))
+    if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+        return replace(f, left=substitute(f.left, mapping), right=substitute(f.right, mapping))
+    if isinstance(f, (ir.Forall, ir.Exists)):
+        inner = {k: v for k, v in mapping.items() if k not in f.vars}
+        incoming: Set[str] = set()
+        for k, v in inner.items():
+            if k in free_symbols(f.body):
+                term_symbols(v, incoming)
+        names, ren = [], {}
+        taken = incoming | free_symbols(f.body) | set(inner) | set(f.vars)
+        for x in f.vars:
+            if x in incoming:
+                y = fresh_name(x, taken)
+                taken.add(y)
+                ren[x] = ir.Var(y)
+                names.append(y)
+            else:
+                names.append(x)
+        body = substitute(f.body, ren) if ren else f.body
+        return replace(f, vars=tuple(names), body=substitute(body, inner))
+    raise TypeError(f"substitution into {type(f).__name__} is not defined")
+
+
+def resolve_old(f, initial: Dict[str, ir.Term]):
+    """Replace ``old(x)`` by ``initial[x]`` (the value of x when the ODE
+    started). ``old`` of anything but a variable with a known start value is
+    an error for the caller to report."""
+    def on_term(t):
+        def leaf(n):
+            if isinstance(n, ir.Old):
+                if isinstance(n.arg, ir.Var) and n.arg.name in initial:
+                    return initial[n.arg.name]
+                raise KeyError(n)
+            return None
+        return map_term(t, leaf)
+    return map_formula_terms(f, on_term)
+
+
+def map_formula_terms(f, fn: Callable[[ir.Term], ir.Term]):
+    """Apply ``fn`` to every maximal term of a first-order formula."""
+    if isinstance(f, (ir.TrueF, ir.FalseF)):
+        return f
+    if isinstance(f, ir.Cmp):
+        return replace(f, left=fn(f.left), right=fn(f.right))
+    if isinstance(f, ir.PredApp):
+        return replace(f, args=tuple(fn(a) for a in f.args))
+    if isinstance(f, ir.Not):
+        return replace(f, arg=map_formula_terms(f.arg, fn))
+    if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+        return replace(f, left=map_formula_terms(f.left, fn), right=map_formula_terms(f.right, fn))
+    if isinstance(f, (ir.Forall, ir.Exists)):
+        return replace(f, body=map_formula_terms(f.body, fn))
+    raise TypeError(f"not a first-order formula: {type(f).__name__}")
+
+
+def conj(fs) -> ir.Formula:
+    """Right-nested conjunction of a sequence (``true`` when empty)."""
+    fs = list(fs)
+    if not fs:
+        return ir.TrueF()
+    out = fs[-1]
+    for f in reversed(fs[:-1]):
+        out = ir.And(f, out)
+    return out
+
+
+def conjuncts(f: ir.Formula) -> list:
+    if isinstance(f, ir.And):
+        return conjuncts(f.left) + conjuncts(f.right)
+    return [f]

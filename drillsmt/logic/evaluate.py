@@ -1,0 +1,83 @@
+"""Exact evaluation of first-order IR under a rational assignment.
+
+Used to confirm a counterexample: every hypothesis true and the goal false,
+computed with ``fractions.Fraction``, never floating point. Anything that
+cannot be evaluated exactly (transcendental or uninterpreted functions,
+quantifiers, division by zero) raises ``NotExact``; the caller then does not
+call the counterexample genuine.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Dict
+
+from ..frontend import ir
+
+
+class NotExact(Exception):
+    pass
+
+
+def term(t: ir.Term, env: Dict[str, Fraction]) -> Fraction:
+    if isinstance(t, ir.Number):
+        return t.value
+    if isinstance(t, ir.Var):
+        if t.name not in env:
+            raise NotExact(f"no value for {t.name}")
+        return env[t.name]
+    if isinstance(t, ir.Neg):
+        return -term(t.arg, env)
+    if isinstance(t, ir.BinOp):
+        a, b = term(t.left, env), term(t.right, env)
+        if t.op == "+":
+            return a + b
+        if t.op == "-":
+            return a - b
+        if t.op == "*":
+            return a * b
+        if t.op == "/":
+            if b == 0:
+                raise NotExact("division by zero")
+            return a / b
+        if t.op == "^":
+            if b.denominator != 1 or (a == 0 and b < 0):
+                raise NotExact("power not exactly computable")
+            return a ** int(b)
+    if isinstance(t, ir.FuncApp):
+        args = [term(a, env) for a in t.args]
+        if t.name == "abs" and len(args) == 1:
+            return abs(args[0])
+        if t.name == "min" and len(args) == 2:
+            return min(args)
+        if t.name == "max" and len(args) == 2:
+            return max(args)
+        raise NotExact(f"function {t.name} is not exactly computable")
+    raise NotExact(f"cannot evaluate {type(t).__name__}")
+
+
+_CMP = {"=": lambda a, b: a == b, "!=": lambda a, b: a != b, "<": lambda a, b: a < b,
+        "<=": lambda a, b: a <= b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b}
+
+
+def formula(f: ir.Formula, env: Dict[str, Fraction]) -> bool:
+    if isinstance(f, ir.TrueF):
+        return True
+    if isinstance(f, ir.FalseF):
+        return False
+    if isinstance(f, ir.Cmp):
+        return _CMP[f.op](term(f.left, env), term(f.right, env))
+    if isinstance(f, ir.Not):
+        return not formula(f.arg, env)
+    if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+        # both sides always: an undefined part (division by zero) anywhere
+        # must stop the confirmation, even where it would not matter
+        a, b = formula(f.left, env), formula(f.right, env)
+        if isinstance(f, ir.And):
+            return a and b
+        if isinstance(f, ir.Or):
+            return a or b
+        if isinstance(f, ir.Imply):
+            return (not a) or b
+        return a == b
+    raise NotExact(f"cannot evaluate {type(f).__name__} exactly")

@@ -1,0 +1,146 @@
+"""Lie derivatives of terms along an ODE, and the dI condition of a formula.
+
+Terms go to sympy, are differentiated there, and come back as IR. This module
+is part of the trusted core: a wrong derivative is a wrong proof. It refuses
+(``NotDifferentiable``) rather than guess: uninterpreted functions of evolving
+variables, non-integer powers and non-polynomial built-ins are refused.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Dict
+
+import sympy
+
+from ..frontend import ir
+
+
+class NotDifferentiable(Exception):
+    """dI does not apply; the message says why."""
+
+
+def to_sympy(t: ir.Term, evolving: frozenset = frozenset()):
+    if isinstance(t, ir.Number):
+        return sympy.Rational(t.value.numerator, t.value.denominator)
+    if isinstance(t, ir.Var):
+        return sympy.Symbol(t.name, real=True)
+    if isinstance(t, ir.Neg):
+        return -to_sympy(t.arg, evolving)
+    if isinstance(t, ir.BinOp):
+        a, b = to_sympy(t.left, evolving), to_sympy(t.right, evolving)
+        if t.op == "+":
+            return a + b
+        if t.op == "-":
+            return a - b
+        if t.op == "*":
+            return a * b
+        if t.op == "/":
+            return a / b
+        if t.op == "^":
+            if not (isinstance(t.right, ir.Number) and t.right.value.denominator == 1) \
+                    and not (isinstance(t.right, ir.Neg) and isinstance(t.right.arg, ir.Number)
+                             and t.right.arg.value.denominator == 1):
+                raise NotDifferentiable("a power with a non-integer exponent")
+            return a ** b
+    if isinstance(t, ir.FuncApp):
+        from ..frontend.walk import term_symbols
+        if any(term_symbols(a) & evolving for a in t.args):
+            raise NotDifferentiable(f"function '{t.name}' of an evolving variable")
+        # a function of constants is a constant: a fresh symbol stands for it
+        return sympy.Symbol("__app_" + _key(t), real=True)
+    raise NotDifferentiable(f"cannot differentiate {type(t).__name__}")
+
+
+_APPS: Dict[str, ir.Term] = {}
+
+
+def _key(t: ir.FuncApp) -> str:
+    from ..frontend.printer import term as show
+    k = str(abs(hash(show(t))))
+    _APPS[k] = t
+    return k
+
+
+def from_sympy(e) -> ir.Term:
+    if e.is_Rational:
+        return ir.Number(Fraction(int(e.p), int(e.q)))
+    if e.is_Symbol:
+        name = e.name
+        if name.startswith("__app_"):
+            return _APPS[name[len("__app_"):]]
+        return ir.Var(name)
+    if e.is_Add:
+        terms = [from_sympy(a) for a in sympy.Add.make_args(e)]
+        out = terms[0]
+        for t in terms[1:]:
+            out = ir.BinOp("+", out, t)
+        return out
+    if e.is_Mul:
+        num, den = [], []
+        for f in sympy.Mul.make_args(e):
+            if f.is_Pow and f.exp.is_Integer and f.exp < 0:
+                den.append(from_sympy(f.base ** (-f.exp)))
+            elif f.is_Rational and f.q != 1:
+                if f.p != 1:
+                    num.append(ir.Number(Fraction(int(f.p))))
+                den.append(ir.Number(Fraction(int(f.q))))
+            else:
+                num.append(from_sympy(f))
+        out = num[0] if num else ir.Number(Fraction(1))
+        for t in num[1:]:
+            out = ir.BinOp("*", out, t)
+        for t in den:
+            out = ir.BinOp("/", out, t)
+        return out
+    if e.is_Pow and e.exp.is_Integer:
+        if e.exp < 0:
+            return ir.BinOp("/", ir.Number(Fraction(1)), from_sympy(e.base ** (-e.exp)))
+        return ir.BinOp("^", from_sympy(e.base), ir.Number(Fraction(int(e.exp))))
+    raise NotDifferentiable(f"cannot translate {e} back")
+
+
+def lie_derivative(t: ir.Term, field: Dict[str, ir.Term]) -> ir.Term:
+    """Sum over x of d t/d x * f_x, with ``field`` mapping each evolving symbol
+    to its right-hand side (already in terms of the evolving symbols)."""
+    ev = frozenset(field)
+    e = to_sympy(t, ev)
+    total = sympy.Integer(0)
+    for x, f in field.items():
+        sx = sympy.Symbol(x, real=True)
+        dx = sympy.diff(e, sx)
+        if dx != 0:
+            total += dx * to_sympy(f, ev)
+    return from_sympy(sympy.expand(total) if total.is_polynomial() else sympy.together(total))
+
+
+_FLIP = {"<": ">=", "<=": ">", ">": "<=", ">=": "<", "=": "!=", "!=": "="}
+
+
+def di_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset) -> ir.Formula:
+    """The formula that, if it holds throughout the domain, makes ``f`` an
+    invariant of the ODE (given ``f`` holds at the start).
+
+    p=q: p'=q'; p>=q, p>q: p'>=q'; p<=q, p<q: p'<=q'; p!=q: p'=q';
+    A&B and A|B: both conditions; A->B with A free of evolving symbols:
+    A -> B's condition. Everything else raises NotDifferentiable.
+    """
+    from ..frontend.walk import free_symbols
+    if isinstance(f, ir.TrueF):
+        return ir.TrueF()
+    if isinstance(f, ir.Not) and isinstance(f.arg, ir.Cmp):
+        return di_condition(ir.Cmp(_FLIP[f.arg.op], f.arg.left, f.arg.right), field, evolving)
+    if isinstance(f, ir.Cmp):
+        lhs = lie_derivative(f.left, field)
+        rhs = lie_derivative(f.right, field)
+        op = {"=": "=", "!=": "=", ">=": ">=", ">": ">=", "<=": "<=", "<": "<="}[f.op]
+        return ir.Cmp(op, lhs, rhs)
+    if isinstance(f, (ir.And, ir.Or)):
+        return ir.And(di_condition(f.left, field, evolving), di_condition(f.right, field, evolving))
+    if isinstance(f, ir.Imply):
+        if free_symbols(f.left) & evolving:
+            raise NotDifferentiable("an implication whose antecedent the ODE changes")
+        return ir.Imply(f.left, di_condition(f.right, field, evolving))
+    if isinstance(f, ir.FalseF):
+        return ir.TrueF()       # never holds initially, so dI fails at its init obligation
+    raise NotDifferentiable(f"dI does not apply to a {type(f).__name__} formula")

@@ -1,0 +1,64 @@
+"""What the logic hands to a solver: named first-order obligations.
+
+An ``Obligation`` is a sequent ``hypotheses -> goal`` over the reals, named by
+the rule that produced it and the branch path it lies on. ``AnyOf`` groups
+alternatives (dW, else dI; or candidate loop invariants): the group holds if
+every obligation of one option holds. A ``failed`` obligation records a rule
+that could not even be applied (dI on a formula of the wrong shape, a loop
+without invariant): it can never be valid.
+
+These are frozen data; nothing here talks to a solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Tuple, Union
+
+from ..frontend import ir
+
+
+@dataclass(frozen=True)
+class FlowCheck:
+    """For a solved ODE on an exact path: the domain must hold on all of
+    [0, duration], not only at the end, for a counterexample to be real.
+    ``domain_at`` is the domain along the flow with ``time`` free."""
+    duration: str
+    time: str
+    domain_at: ir.Formula
+
+
+@dataclass(frozen=True)
+class Obligation:
+    id: str
+    rule: str
+    branch: str
+    hypotheses: Tuple[ir.Formula, ...]
+    goal: Optional[ir.Formula]
+    note: str = ""
+    failure: str = ""                 # non-empty: the rule did not apply, never valid
+    exact: bool = False               # invalid + confirmed model = a real counterexample
+    flow_checks: Tuple[FlowCheck, ...] = ()
+    initial: Tuple[str, ...] = ()     # names of the state/constant symbols at the start
+
+
+@dataclass(frozen=True)
+class AnyOf:
+    """Alternatives, tried in order: ``(label, goals)`` pairs."""
+    label: str
+    options: Tuple[Tuple[str, Tuple["Goal", ...]], ...]
+
+
+Goal = Union[Obligation, AnyOf]
+
+
+def flatten(goals) -> list:
+    """Every obligation in a goal tree, in order."""
+    out = []
+    for g in goals:
+        if isinstance(g, Obligation):
+            out.append(g)
+        else:
+            for _, sub in g.options:
+                out.extend(flatten(sub))
+    return out

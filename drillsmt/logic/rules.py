@@ -1,0 +1,330 @@
+"""Proof rules of dL as obligation generators (trusted core).
+
+Symbolic execution walks the Problem ``assumptions -> [program] post`` with a
+*state*: the facts known so far and a *store* mapping each variable to its
+current value as a term over symbol versions (``x``, ``x_1``, ...). Old
+versions are never overwritten, so every fact about an earlier value stays
+true (this is why dW may keep them: they are the ``old()`` ghosts).
+
+- ``x := e`` updates the store; ``x := *`` gives x a fresh symbol (universal);
+  ``?F`` adds F as a fact; ``a ++ b`` forks the state (one path per branch).
+- Loops: init / step (from an arbitrary state of the invariant, all variables
+  the body binds renamed fresh) / use, per branch path.
+- ODEs: the ``@invariant`` chain as differential cuts, each by dI with the
+  cuts before it; then the goal by dW (fresh evolving symbols, domain and
+  cuts, facts about old versions only), else by dI. Without annotations:
+  solve if the ODE is triangular with polynomial solutions, else dI, else dW.
+
+The module builds obligations only; it never calls a solver and never
+decides a verdict.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from fractions import Fraction
+from typing import Dict, Optional, Tuple
+
+import sympy
+
+from ..errors import Unsupported
+from ..frontend import ir, printer
+from ..frontend.elaborate import Model
+from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
+                             has_modality, resolve_old, substitute, term_symbols)
+from .lie import NotDifferentiable, di_condition, from_sympy, to_sympy
+from .obligations import AnyOf, FlowCheck, Goal, Obligation
+
+
+@dataclass(frozen=True)
+class State:
+    facts: Tuple[ir.Formula, ...]
+    store: Tuple[Tuple[str, ir.Term], ...]      # variable -> current value
+    path: Tuple[str, ...]
+    exact: bool = True                          # no over-approximation on this path yet
+    flow_checks: Tuple[FlowCheck, ...] = ()
+
+    @property
+    def env(self) -> Dict[str, ir.Term]:
+        return dict(self.store)
+
+    def assign(self, updates: Dict[str, ir.Term]) -> "State":
+        env = self.env
+        env.update(updates)
+        return replace(self, store=tuple(sorted(env.items())))
+
+    def fact(self, *fs: ir.Formula) -> "State":
+        return replace(self, facts=self.facts + tuple(f for f in fs if not isinstance(f, ir.TrueF)))
+
+    def at(self, label: str) -> "State":
+        return replace(self, path=self.path + (label,))
+
+
+Post = Tuple[ir.Formula, str]   # postcondition still to show, and the rule that closes it
+
+
+def _short(node, width: int = 32) -> str:
+    if isinstance(node, ir.Seq):
+        node = node.first
+    s = printer.program(node) if not isinstance(node, tuple) else ""
+    s = s.rstrip(";")
+    return s if len(s) <= width else s[: width - 3] + "..."
+
+
+def _check_no(node, cls, what: str):
+    """Refuse ``old()`` / ``x'`` where the rules give them no meaning."""
+    def visit(n):
+        if isinstance(n, cls):
+            raise Unsupported(what)
+        for k in getattr(n, "__dataclass_fields__", {}):
+            v = getattr(n, k)
+            for c in (v if isinstance(v, tuple) else (v,)):
+                if isinstance(c, tuple):
+                    for cc in c:
+                        if hasattr(cc, "__dataclass_fields__"):
+                            visit(cc)
+                elif hasattr(c, "__dataclass_fields__"):
+                    visit(c)
+    visit(node)
+
+
+def _plain(node, where: str):
+    _check_no(node, ir.Old, f"old() outside an ODE annotation (in {where})")
+    _check_no(node, ir.Differential, f"differential symbol outside an ODE (in {where})")
+
+
+class ObligationGenerator:
+    def __init__(self, model: Model):
+        self.model = model
+        self.taken = set(model.names)
+        self.count = 0
+        self.assumptions: list = []     # top-level antecedents, as written: the precondition
+
+    # ------------------------------------------------------------ helpers
+    def fresh(self, base: str) -> str:
+        name = fresh_name(base, self.taken)
+        self.taken.add(name)
+        return name
+
+    def obligation(self, st: State, rule: str, goal: Optional[ir.Formula], *,
+                   failure: str = "", note: str = "", exact: Optional[bool] = None) -> Obligation:
+        self.count += 1
+        return Obligation(
+            id=f"O{self.count}", rule=rule, branch=" / ".join(st.path) or "(top)",
+            hypotheses=st.facts, goal=goal, note=note, failure=failure,
+            exact=st.exact if exact is None else exact, flow_checks=st.flow_checks,
+        )
+
+    def generate(self) -> list:
+        problem = self.model.problem
+        return self.decompose(problem, State((), (), ()), "post", top=True)
+
+    # --------------------------------------------------- goal decomposition
+    def decompose(self, f: ir.Formula, st: State, rule: str, top: bool = False) -> list:
+        env = st.env
+        if not has_modality(f):
+            _plain(f, "a formula")
+            return [self.obligation(st, rule, substitute(f, env))]
+        if isinstance(f, ir.And):
+            return self.decompose(f.left, st, rule, top) + self.decompose(f.right, st, rule, top)
+        if isinstance(f, ir.Imply):
+            a = f.left
+            if has_modality(a):
+                # Dropping an assumption is a sound weakening, but the path
+                # no longer describes only real runs.
+                st2 = replace(st, exact=False)
+                return self.decompose(f.right, st2.at("modal assumption dropped"), rule, top)
+            _plain(a, "an assumption")
+            if top:
+                self.assumptions.append(a)
+            return self.decompose(f.right, st.fact(substitute(a, env)), rule, top)
+        if isinstance(f, ir.Forall):
+            ups = {x: ir.Var(self.fresh(x)) for x in f.vars}
+            return self.decompose(f.body, st.assign(ups), rule, top)
+        if isinstance(f, ir.Box):
+            return self.execute((f.program,), (f.body, rule), st)
+        if isinstance(f, ir.Diamond):
+            raise Unsupported(f"diamond modality <{_short(f.program)}>")
+        raise Unsupported(f"a modality under {type(f).__name__.lower()}")
+
+    # ------------------------------------------------- symbolic execution
+    def execute(self, todo: Tuple[ir.Program, ...], post: Post, st: State) -> list:
+        if not todo:
+            return self.decompose(post[0], st, post[1])
+        a, rest = todo[0], todo[1:]
+        env = st.env
+        if isinstance(a, ir.Assign):
+            _plain(a.term, f"{a.var} := ...")
+            return self.execute(rest, post, st.assign({a.var: substitute(a.term, env)}))
+        if isinstance(a, ir.AssignAny):
+            return self.execute(rest, post, st.assign({a.var: ir.Var(self.fresh(a.var))}))
+        if isinstance(a, ir.Test):
+            if has_modality(a.cond):
+                raise Unsupported("a modality inside a test")
+            _plain(a.cond, "a test")
+            return self.execute(rest, post, st.fact(substitute(a.cond, env)))
+        if isinstance(a, ir.Seq):
+            return self.execute((a.first, a.second) + rest, post, st)
+        if isinstance(a, ir.Choice):
+            alts, node = [], a
+            while isinstance(node, ir.Choice):
+                alts.append(node.left)
+                node = node.right
+            alts.append(node)
+            out = []
+            for i, alt in enumerate(alts, 1):
+                out += self.execute((alt,) + rest, post, st.at(f"choice {i} ({_short(alt)})"))
+            return out
+        if isinstance(a, ir.Loop):
+            return self.loop(a, rest, post, st)
+        if isinstance(a, ir.ODE):
+            return self.ode(a, rest, post, st)
+        if isinstance(a, ir.ProgramConst):
+            raise Unsupported(f"uninterpreted program constant '{a.name}'")
+        if isinstance(a, ir.Dual):
+            raise Unsupported("hybrid game operator ^@ (dual)")
+        raise Unsupported(f"program {type(a).__name__}")
+
+    # -------------------------------------------------------------- loops
+    def loop(self, a: ir.Loop, rest, post: Post, st: State) -> list:
+        for j in a.invariants:
+            if has_modality(j):
+                raise Unsupported("a loop invariant with a modality")
+            _plain(j, "a loop invariant")
+        if a.invariants:
+            return self.loop_with(a, conj(a.invariants), rest, post, st.at("loop"))
+        cands = []
+        if not rest and not has_modality(post[0]):
+            cands.append(("candidate invariant: the postcondition", post[0]))
+        pre = conj(self.assumptions)
+        if self.assumptions and all(pre != c for _, c in cands):
+            cands.append(("candidate invariant: the precondition", pre))
+        if not cands:
+            return [self.obligation(st.at("loop"), "loop", None,
+                                    failure="loop without @invariant and no candidate invariant")]
+        options = tuple((label, tuple(self.loop_with(a, j, rest, post, st.at(f"loop [{label}]"))))
+                        for label, j in cands)
+        return [AnyOf("loop invariant", options)]
+
+    def loop_with(self, a: ir.Loop, inv: ir.Formula, rest, post: Post, st: State) -> list:
+        env = st.env
+        init = self.obligation(st.at("init"), "loop init", substitute(inv, env), exact=False)
+        ups = {x: ir.Var(self.fresh(x)) for x in sorted(bound_vars(a.body))}
+        sh = replace(st.assign(ups), exact=False)
+        sh = sh.fact(substitute(inv, sh.env))
+        step = self.execute((a.body,), (inv, "loop step"), sh.at("step"))
+        use_post = (post[0], "loop use") if not rest else post
+        use = self.execute(rest, use_post, sh.at("use"))
+        return [init] + step + use
+
+    # --------------------------------------------------------------- ODEs
+    def ode(self, a: ir.ODE, rest, post: Post, st: State) -> list:
+        env = st.env
+        xs = [x for x, _ in a.eqs]
+        initial = {x: env.get(x, ir.Var(x)) for x in xs}
+        evolving = {x: self.fresh(x) for x in xs}
+        env_f = dict(env)
+        env_f.update({x: ir.Var(n) for x, n in evolving.items()})
+        for _, rhs in a.eqs:
+            _plain(rhs, "an ODE right-hand side")
+        if (a.domain is not None and has_modality(a.domain)) or any(map(has_modality, a.invariants)):
+            raise Unsupported("a modality in an ODE domain or annotation")
+        field = {evolving[x]: substitute(rhs, env_f) for x, rhs in a.eqs}
+        ev = frozenset(evolving.values())
+        dom = a.domain if a.domain is not None else ir.TrueF()
+        _plain(dom, "an ODE domain")
+        dom_f = substitute(dom, env_f)
+        last = not rest and not has_modality(post[0])
+
+        if not a.invariants:
+            solution = solve_polynomial(field, initial, evolving)
+            if solution is not None:
+                dur, r = self.fresh("t"), self.fresh("r")
+                sym = sympy.Symbol(dur, real=True)
+                sol = {x: from_sympy(sympy.expand(e.subs(_T, sym))) for x, e in solution.items()}
+                return self.solved(sol, dur, r, dom, rest, post, st)
+
+        goals, cuts = [], []
+        for i, c in enumerate(a.invariants, 1):
+            c_now = resolve_old(substitute(c, env), initial)
+            c_f = resolve_old(substitute(c, env_f), initial)
+            label = f"ode: cut {i} ({_clip(printer.formula(c))})"
+            goals += self.di(st.at(label), c_now, c_f, dom_f, tuple(cuts), field, ev)
+            cuts.append(c_f)
+        after = replace(st.assign({x: ir.Var(n) for x, n in evolving.items()}), exact=False)
+        after = after.fact(dom_f, *cuts)
+        if not last:
+            return goals + self.execute(rest, post, after.at("ode: dW"))
+        parts = conjuncts(post[0])
+        for k, g in enumerate(parts, 1):
+            tag = f" [{k}/{len(parts)}]" if len(parts) > 1 else ""
+            g_now, g_f = substitute(g, env), substitute(g, env_f)
+            dw = (("dW", (self.obligation(after.at(f"ode: dW{tag}"), "dW", g_f),)),)
+            di = (("dI", tuple(self.di(st.at(f"ode: dI{tag}"), g_now, g_f, dom_f,
+                                       tuple(cuts), field, ev))),)
+            # annotated: the paper's strategy is cuts then dW; unannotated: dI first
+            goals.append(AnyOf("ode goal", dw + di if a.invariants else di + dw))
+        return goals
+
+    def di(self, st: State, now: ir.Formula, f_ev: ir.Formula, dom: ir.Formula,
+           cuts: tuple, field: Dict[str, ir.Term], ev: frozenset) -> list:
+        init = self.obligation(st, "dI init", now, exact=False)
+        try:
+            cond = di_condition(f_ev, field, ev)
+        except NotDifferentiable as e:
+            return [init, self.obligation(st, "dI", None, failure=f"dI not applicable: {e}")]
+        hs = st.fact(dom, *cuts)
+        return [init, self.obligation(hs, "dI", cond, exact=False)]
+
+    def solved(self, sol_s, dur: str, r: str, dom, rest, post: Post, st: State) -> list:
+        sol_r = {x: substitute(t, {dur: ir.Var(r)}) for x, t in sol_s.items()}
+        after = st.assign(sol_s).fact(ir.Cmp(">=", ir.Var(dur), ir.Number(Fraction(0))))
+        after = after.fact(substitute(dom, after.env))
+        check = FlowCheck(dur, r, substitute(dom, st.assign(sol_r).env))
+        after = replace(after, flow_checks=after.flow_checks + (check,)).at("ode: solve")
+        return self.execute(rest, (post[0], "solve") if not rest else post, after)
+
+
+def _clip(s: str, width: int = 40) -> str:
+    return s if len(s) <= width else s[: width - 3] + "..."
+
+
+_T = sympy.Symbol("__t", real=True)
+
+
+def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
+                     evolving: Dict[str, str]):
+    """Closed form of a triangular ODE with polynomial solutions, or None.
+
+    Solves one equation at a time whose right-hand side depends only on
+    already-solved variables: x(t) = x0 + integral_0^t f. Returns
+    {variable: sympy expression in ``_T``}.
+    """
+    names = {n: x for x, n in evolving.items()}
+    solved: Dict[str, object] = {}
+    pending = dict(field)
+    while pending:
+        progress = False
+        for n, rhs in list(pending.items()):
+            deps = term_symbols(rhs) & set(names)
+            if not deps <= set(solved) or n in deps:
+                continue
+            try:
+                e = to_sympy(rhs, frozenset(names))
+                x0 = to_sympy(initial[names[n]])
+            except NotDifferentiable:
+                return None
+            e = e.subs({sympy.Symbol(d, real=True): solved[d] for d in deps})
+            if not e.is_polynomial(_T):
+                return None
+            solved[n] = sympy.expand(x0 + sympy.integrate(e, (_T, 0, _T)))
+            del pending[n]
+            progress = True
+        if not progress:
+            return None
+    return {names[n]: e for n, e in solved.items()}
+
+
+def generate(model: Model) -> list:
+    """All goals (obligations and alternatives) of a model, in order."""
+    return ObligationGenerator(model).generate()

@@ -1,0 +1,76 @@
+"""Verdicts and result records.
+
+``Verdict`` is ordered by precedence: when an archive's entries are
+summarised, the highest verdict present decides the exit code. Results are
+frozen dataclasses so that nothing downstream (reports, CLI) can change a
+verdict after the checker decided it.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+from .backends.z3backend import Value
+from .logic.obligations import Obligation
+
+
+class Verdict(enum.IntEnum):
+    PROVED = 0       # every obligation valid
+    UNKNOWN = 1      # a solver could not decide (timeout, incomplete)
+    UNPROVED = 2     # an obligation is invalid or a rule did not apply; no real run found
+    REFUTED = 3      # a real counterexample to the Problem, confirmed exactly
+    UNSUPPORTED = 4  # a construct outside the fragment
+    ERROR = 5        # the entry or file could not be read
+
+    def __str__(self) -> str:
+        return self.name.lower()
+
+
+# Exit codes (documented in the README).
+EXIT_PROVED, EXIT_FAILED, EXIT_ERROR, EXIT_UNDECIDED = 0, 1, 2, 3
+
+
+def exit_code(verdicts) -> int:
+    vs = set(verdicts)
+    if Verdict.ERROR in vs:
+        return EXIT_ERROR
+    if Verdict.REFUTED in vs or Verdict.UNPROVED in vs:
+        return EXIT_FAILED
+    if Verdict.UNKNOWN in vs or Verdict.UNSUPPORTED in vs:
+        return EXIT_UNDECIDED
+    return EXIT_PROVED
+
+
+@dataclass(frozen=True)
+class ObligationResult:
+    obligation: Obligation
+    status: str                       # valid | invalid | unknown | failed
+    seconds: float
+    reason: str = ""
+    model: Tuple[Tuple[str, Value], ...] = ()
+    option: str = ""                  # which alternative this obligation belonged to
+    used: bool = True                 # False: an alternative that was tried and not taken
+    solver: str = ""
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    obligation: str                   # obligation id
+    branch: str
+    state: Tuple[Tuple[str, Value], ...]
+    genuine: bool                     # confirmed run of the Problem (verdict refuted)
+    explanation: str
+
+
+@dataclass(frozen=True)
+class EntryResult:
+    file: str
+    entry: str
+    verdict: Verdict
+    seconds: float
+    message: str
+    obligations: Tuple[ObligationResult, ...] = ()
+    counterexample: Optional[Counterexample] = None
+    notes: Tuple[str, ...] = ()
