@@ -234,6 +234,10 @@ class ObligationGenerator:
         dom = a.domain if a.domain is not None else ir.TrueF()
         _plain(dom, "an ODE domain")
         dom_f = substitute(dom, env_f)
+        # Every run of the ODE, even of duration 0, starts inside its domain:
+        # the domain at the start is a fact about the old values (as in
+        # KeYmaera X's dI, whose initial premise assumes the domain).
+        st = st.fact(substitute(dom, env))
         last = not rest and not has_modality(post[0])
 
         if not a.invariants:
