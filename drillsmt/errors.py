@@ -27,8 +27,6 @@ class KyxSyntaxError(DrillsmtError):
 
     def _render(self) -> str:
         head = f"{self.file}:{self.line}:{self.col}: expected {self.expected}, found {self.found}"
-        if not self.source_line:
-            return head
         caret = " " * (self.col - 1) + "^"
         return f"{head}\n  {self.source_line}\n  {caret}"
 

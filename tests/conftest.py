@@ -1,0 +1,51 @@
+"""Shared helpers for the test suite.
+
+The peer corpus lives outside the project (../shared/corpus/keymaerax); tests
+read it in place and never copy it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+ENCODINGS = ROOT / "encodings"
+
+
+def _find_shared() -> Path | None:
+    env = os.environ.get("DRILLSMT_SHARED")
+    cands = [Path(env)] if env else []
+    cands += [ROOT.parent / "shared", ROOT.parent.parent / "shared"]
+    for c in cands:
+        if (c / "corpus" / "keymaerax").is_dir():
+            return c
+    return None
+
+
+SHARED = _find_shared()
+CORPUS = SHARED / "corpus" / "keymaerax" if SHARED else None
+
+
+@pytest.fixture(scope="session")
+def corpus_dir() -> Path:
+    if CORPUS is None:
+        pytest.fail("the shared corpus (../shared/corpus/keymaerax) is missing; "
+                    "set DRILLSMT_SHARED to the folder holding corpus/")
+    return CORPUS
+
+
+def verdict_of(text: str, timeout: float = 5.0) -> str:
+    from drillsmt.checker import check_text
+    rs = check_text(text, "<test>", timeout)
+    assert len(rs) == 1, rs
+    return str(rs[0].verdict)
+
+
+def problem(pvars: str, formula: str, defs: str = "") -> str:
+    """A one-entry archive around a Problem formula."""
+    d = f"Definitions\n{defs}\nEnd.\n" if defs else ""
+    return (f'ArchiveEntry "t"\n{d}ProgramVariables\n{pvars}\nEnd.\n'
+            f"Problem\n{formula}\nEnd.\nEnd.\n")

@@ -1,0 +1,225 @@
+"""Each proof rule against a false formula that a wrong implementation of it
+would prove, and against true formulas it must prove.
+
+The verdict names: proved, refuted, unproved, unknown, unsupported, error.
+A formula that is not valid must never be ``proved``; a valid one must never
+be ``refuted``.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import problem, verdict_of
+
+NOT_PROVED = {"refuted", "unproved", "unknown", "unsupported"}
+
+
+def check(pvars, formula, defs=""):
+    return verdict_of(problem(pvars, formula, defs))
+
+
+# ----------------------------------------------------- discrete programs
+def test_assignment_substitutes():
+    assert check("Real x;", "x >= 0 -> [x := x + 1;]x >= 1") == "proved"
+    assert check("Real x;", "x >= 0 -> [x := x - 1;]x >= 0") == "refuted"
+
+
+def test_assignment_is_capture_avoiding():
+    # after x := y the bound y of the quantifier must not capture x's value
+    assert check("Real x; Real y;", "true -> [x := y;]\\forall y (y = x)") in NOT_PROVED
+    assert check("Real x; Real y;", "y = 1 -> [x := y;]\\forall y (y = 2 -> x = 1)") == "proved"
+
+
+def test_nondeterministic_assignment_forgets_the_old_value():
+    assert check("Real x;", "x = 0 -> [x := *;]x = 0") == "refuted"
+    # a test after x := * constrains the new value, not the old one
+    assert check("Real x;", "x = 0 -> [x := *; ?x >= 0;]x = 0") == "refuted"
+    assert check("Real x;", "x = 0 -> [x := *; ?x >= 0;]x >= 0") == "proved"
+
+
+def test_tests_become_assumptions():
+    assert check("Real x;", "true -> [?x >= 5;]x >= 5") == "proved"
+    assert check("Real x;", "true -> [?x >= 5;]x >= 6") == "refuted"
+
+
+def test_choice_needs_every_branch():
+    assert check("Real x;", "x = 0 -> [x := 1; ++ x := -1;]x >= 0") == "refuted"
+    assert check("Real x;", "x = 0 -> [x := 1; ++ x := 2;]x >= 1") == "proved"
+
+
+def test_sequence_order():
+    assert check("Real x; Real y;", "x = 1 -> [y := x; x := 2;]y = 1") == "proved"
+    assert check("Real x; Real y;", "x = 1 -> [x := 2; y := x;]y = 1") == "refuted"
+
+
+def test_nested_boxes_and_conjunctions():
+    assert check("Real x;", "x = 0 -> [x := x + 1;]x = 1 & [x := x + 2;]x = 2") == "proved"
+    assert check("Real x;", "x = 0 -> [x := x + 1;][x := x + 1;]x = 1") == "refuted"
+
+
+def test_division_by_zero_is_never_proved_through():
+    # valid under Z3's total division (x/0 is one fixed value), not in dL
+    assert check("Real x; Real y;", "true -> [y := 1/x;]y = 1/x") == "unproved"
+    assert check("Real x; Real y;", "x >= 0 -> [y := x/x;](x != 0 -> y = 1)") == "unproved"
+    assert check("Real x; Real y;", "x > 0 -> [y := x/x;]y = 1") == "proved"
+
+
+def test_division_by_zero_reports_the_divisor():
+    from drillsmt.checker import check_text
+    [r] = check_text(problem("Real x; Real y;", "true -> [y := 1/(x-2);]y = 1/(x-2)"))
+    assert str(r.verdict) == "unproved"
+    assert "divisor x - 2" in r.message
+
+
+# ----------------------------------------------------------------- loops
+def test_loop_invariant_must_be_preserved():
+    # true initially, implies the postcondition, but not inductive
+    assert check("Real x;", "x >= 1 -> [{x := x - 1;}*@invariant(x >= 0)]x >= 0") == "unproved"
+    assert check("Real x;", "x >= 1 -> [{x := x + 1;}*@invariant(x >= 1)]x >= 0") == "proved"
+
+
+def test_loop_invariant_must_hold_initially_and_imply_the_post():
+    assert check("Real x;", "x >= 0 -> [{x := x + 1;}*@invariant(x >= 1)]x >= 0") == "unproved"
+    assert check("Real x;", "x >= 5 -> [{x := x + 1;}*@invariant(x >= 0)]x >= 5") == "unproved"
+
+
+def test_loop_without_annotation_tries_candidates():
+    from drillsmt.checker import check_text
+    [r] = check_text(problem("Real x;", "x >= 0 -> [{x := x + 1;}*]x >= 0"))
+    assert str(r.verdict) == "proved"
+    assert any("postcondition" in n for n in r.notes)
+    [r] = check_text(problem("Real x; Real y;",
+                             "x >= 0 & y >= 0 -> [{x := x + y; y := y + 1;}*]x >= 0"))
+    assert str(r.verdict) == "proved"
+    assert any("precondition" in n for n in r.notes)
+    assert check("Real x;", "x >= 0 -> [{x := x - 1;}*]x >= 0") == "unproved"
+
+
+def test_loop_forgets_what_the_body_changes():
+    # y is not changed by the loop, so y = 1 survives; x's initial value does not
+    assert check("Real x; Real y;", "x = 0 & y = 1 -> [{x := x + y;}*@invariant(y = 1)]y = 1") \
+        == "proved"
+    assert check("Real x; Real y;", "x = 0 & y = 1 -> [{x := x + y;}*@invariant(y = 1)]x = 0") \
+        == "unproved"
+
+
+# ------------------------------------------------------------------ ODEs
+def test_dw_keeps_no_facts_about_evolving_variables():
+    # x = 1 holds initially only; a dW that kept it would prove this
+    assert check("Real x; Real y;",
+                 "x = 1 & y = 0 -> [{x' = -x, y' = 0}@invariant(y = 0)]x = 1") in NOT_PROVED
+    assert check("Real x;", "x = 1 -> [{x' = x^2}]x = 1") in NOT_PROVED
+
+
+def test_dw_keeps_facts_about_constants_and_unchanged_variables():
+    assert check("Real x; Real y;",
+                 "y = 3 & x >= 0 -> [{x' = x^2}@invariant(x >= 0)]y = 3") == "proved"
+
+
+def test_di_sign_of_the_derivative():
+    # x' < 0 everywhere: a dI with the comparison flipped would prove these
+    assert check("Real x;", "x >= 0 -> [{x' = -1 - x^2}]x >= 0") in NOT_PROVED
+    assert check("Real x;", "x > 0 -> [{x' = -1 - x^2}]x > 0") in NOT_PROVED
+    assert check("Real x;", "x <= 0 -> [{x' = 1 + x^2}]x <= 0") in NOT_PROVED
+    assert check("Real x;", "x >= 0 -> [{x' = 1 + x^2}]x >= 0") == "proved"
+    assert check("Real x;", "x <= 0 -> [{x' = -1 - x^2}]x <= 0") == "proved"
+
+
+def test_di_equalities_need_equal_derivatives():
+    assert check("Real x; Real y;", "x = y -> [{x' = x, y' = -y}]x = y") in NOT_PROVED
+    assert check("Real x; Real y;", "x = y -> [{x' = x*y, y' = x*y}]x = y") == "proved"
+
+
+def test_di_disequality_and_disjunction():
+    assert check("Real x;", "x != 5 -> [{x' = x^2 + 1}]x != 5") in NOT_PROVED
+    assert check("Real x; Real y;",
+                 "x >= 0 | y >= 0 -> [{x' = x^2, y' = y^2}](x >= 0 | y >= 0)") == "proved"
+
+
+def test_di_holds_initially_is_checked():
+    assert check("Real x;", "x >= -1 -> [{x' = 1 + x^2}]x >= 0") in NOT_PROVED
+
+
+def test_a_cut_must_be_proved_before_it_is_used():
+    # x <= 0 is no invariant of x' = 1 + x^2: using it unproved would give x <= 0
+    assert check("Real x;", "x = 0 -> [{x' = 1 + x^2}@invariant(x <= 0)]x <= 0") in NOT_PROVED
+    # a later cut may use an earlier one
+    assert check("Real x; Real y;",
+                 "x >= 0 & y >= 0 -> [{x' = x^2, y' = x}@invariant(x >= 0, y >= 0)]y >= 0") \
+        == "proved"
+    # ...but not the other way round
+    assert check("Real x; Real y;",
+                 "x >= 0 & y >= 0 -> [{x' = x^2, y' = x}@invariant(y >= 0, x >= 0)]y >= 0") \
+        == "unproved"
+
+
+def test_cut_implication_with_constant_antecedent():
+    assert check("Real x; Real a;",
+                 "x >= 0 -> [{x' = a*x^2}@invariant(a >= 0 -> x >= 0)](a >= 0 -> x >= 0)") \
+        == "proved"
+    # the antecedent changes along the flow: dI does not apply
+    assert check("Real x; Real y;",
+                 "x >= 0 & y >= 0 -> [{x' = x^2, y' = -1 - y^2}@invariant(y >= 0 -> x >= 0)]"
+                 "x >= 0") in NOT_PROVED
+
+
+def test_old_is_the_initial_value_not_the_current_one():
+    # cut old(x) >= 1 is a fact about the start; using it for the current x proves this falsely
+    assert check("Real x;", "x = 1 -> [{x' = -x}@invariant(old(x) >= 1)]x >= 1") in NOT_PROVED
+    assert check("Real x;", "x >= 0 -> [{x' = 1 + x^2}@invariant(x >= old(x))]x >= 0") == "proved"
+    assert check("Real x;", "x = 1 -> [{x' = 1 + x^2}@invariant(x >= old(x))]x >= 2") \
+        in NOT_PROVED
+
+
+def test_old_outside_ode_annotation_is_not_accepted():
+    assert check("Real x;", "x >= 0 -> [x := old(x);]x >= 0") == "unsupported"
+
+
+def test_domain_holds_at_the_start():
+    # a run of {x' = 1 & x >= 5} must start in x >= 5; the box is vacuous from x = 0
+    assert check("Real x;", "x = 0 -> [{x' = -x & x >= 5}@invariant(true)]x >= 5") == "proved"
+
+
+def test_solve_checks_every_duration():
+    assert check("Real x; Real v;", "x = 0 & v = 1 -> [{x' = v}]x >= 0") == "proved"
+    assert check("Real x; Real v;", "x = 0 & v = -1 -> [{x' = v}]x >= 0") == "refuted"
+    assert check("Real x; Real v; Real a;",
+                 "x = 0 & v = 0 & a = 2 -> [{x' = v, v' = a}]x = v^2/4") == "proved"
+
+
+def test_solve_with_domain():
+    assert check("Real x;", "x = 0 -> [{x' = 1 & x <= 1}]x <= 1") == "proved"
+    assert check("Real x;", "x = 0 -> [{x' = 1 & x <= 1}]x <= 0.5") == "refuted"
+
+
+def test_refuted_only_when_the_domain_holds_all_along():
+    # Valid: from 0 the flow cannot jump over (1, 2). A candidate run that is
+    # inside the domain only at its end must not be called a counterexample.
+    v = check("Real x;", "x = 0 -> [{x' = 1 & x <= 1 | x >= 2}]x <= 1")
+    assert v != "refuted" and v != "proved"
+
+
+def test_refuted_counterexample_is_exact():
+    from drillsmt.checker import check_text
+    [r] = check_text(problem("Real x; Real v;", "x = 0 & v = -1 -> [{x' = v}]x >= 0"))
+    assert str(r.verdict) == "refuted"
+    c = r.counterexample
+    assert c.genuine
+    vals = {k: v.rational for k, v in c.state}
+    assert vals["x"] == 0 and vals["v"] == -1
+    durations = [k for k in vals if k.startswith("t_")]
+    assert durations and vals[durations[0]] > 0
+
+
+def test_unsupported_constructs_are_named():
+    from drillsmt.checker import check_text
+    [r] = check_text(problem("Real x;", "x = 0 -> <x := 1;>x = 1"))
+    assert str(r.verdict) == "unsupported" and "diamond" in r.message
+    [r] = check_text(problem("Real x;", "x = 0 -> [{x := 1;}^@]x = 1"))
+    assert str(r.verdict) == "unsupported" and "^@" in r.message
+
+
+def test_modal_assumption_is_dropped_soundly():
+    # the unsound Barcan formula of the corpus: never proved
+    assert check("Real x;", "\\forall x [x:=0;]x>=0 -> [x:=0;]\\forall x x>=0") in NOT_PROVED
