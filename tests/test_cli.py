@@ -1,0 +1,114 @@
+"""The command line as a user meets it: exit codes, JSON, error messages."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+
+def run(*args, cwd=ROOT):
+    p = subprocess.run([sys.executable, "-m", "drillsmt", *args], cwd=cwd,
+                       capture_output=True, text=True, timeout=300)
+    return p.returncode, p.stdout, p.stderr
+
+
+def test_check_all_proves_the_four_models():
+    code, out, err = run("check", "all")
+    assert code == 0, out + err
+    assert out.count("verdict: PROVED") == 4
+    assert "total: 4 entries: 4 proved" in out
+    for col in ("id", "rule", "branch", "status", "seconds"):
+        assert col in out
+
+
+def test_json_document_shape():
+    code, out, _ = run("check", "all", "--json")
+    assert code == 0
+    doc = json.loads(out)
+    assert len(doc["results"]) == 4
+    for r in doc["results"]:
+        assert set(r) >= {"file", "entry", "verdict", "seconds", "message", "obligations",
+                          "counterexample"}
+        assert r["verdict"] == "proved" and r["counterexample"] is None
+        for o in r["obligations"]:
+            assert set(o) >= {"id", "rule", "status", "seconds"}
+
+
+def write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def test_refuted_exit_code_and_exact_counterexample(tmp_path):
+    f = write(tmp_path, "r.kyx", 'ArchiveEntry "r"\nProgramVariables Real x; End.\n'
+              'Problem x >= 0 -> [x := x - 1/3;]x >= 0 End.\nEnd.\n')
+    code, out, _ = run("check", f, "--json")
+    assert code == 1
+    [r] = json.loads(out)["results"]
+    assert r["verdict"] == "refuted"
+    state = r["counterexample"]["state"]
+    from fractions import Fraction
+    x = Fraction(state["x"])
+    assert 0 <= x < Fraction(1, 3)
+
+
+def test_unproved_exit_code(tmp_path):
+    f = write(tmp_path, "u.kyx", 'ArchiveEntry "u"\nProgramVariables Real x; End.\n'
+              'Problem x >= 1 -> [{x := x - 1;}*@invariant(x >= 0)]x >= 0 End.\nEnd.\n')
+    code, out, _ = run("check", f)
+    assert code == 1 and "UNPROVED" in out
+
+
+def test_unsupported_exit_code(tmp_path):
+    f = write(tmp_path, "d.kyx", 'ArchiveEntry "d"\nProgramVariables Real x; End.\n'
+              'Problem <x := 1;>x = 1 End.\nEnd.\n')
+    code, out, _ = run("check", f)
+    assert code == 3 and "UNSUPPORTED" in out and "diamond" in out
+
+
+def test_parse_error_message_and_exit_code(tmp_path):
+    f = write(tmp_path, "bad.kyx", 'ArchiveEntry "b"\nProgramVariables Real x; End.\n'
+              'Problem x >= 0 -> [x := ;]x >= 0 End.\nEnd.\n')
+    code, out, err = run("check", f)
+    assert code == 2
+    assert f"{f}:3:25: expected a term, found ';'" in out
+    assert "Traceback" not in out + err
+
+
+@pytest.mark.parametrize("make", [
+    lambda t: str(t / "missing.kyx"),
+    lambda t: str(t),
+    lambda t: write(t, "empty.kyx", ""),
+])
+def test_unreadable_inputs_fail_cleanly(tmp_path, make):
+    code, out, err = run("check", make(tmp_path))
+    assert code == 2
+    assert "Traceback" not in out + err and "ERROR" in out
+
+
+def test_non_utf8_input(tmp_path):
+    p = tmp_path / "latin1.kyx"
+    p.write_bytes(b'ArchiveEntry "caf\xe9"\nProblem true End.\nEnd.\n')
+    code, out, err = run("check", str(p))
+    assert code == 2 and ":1:18: expected UTF-8 text" in out
+    assert "Traceback" not in out + err
+
+
+def test_other_files_are_still_checked_after_a_bad_one(tmp_path):
+    bad = write(tmp_path, "bad.kyx", "ArchiveEntry")
+    code, out, _ = run("check", bad, str(ROOT / "encodings" / "1-basic-motion.kyx"))
+    assert code == 2
+    assert "verdict: PROVED" in out
+
+
+def test_usage_errors_exit_2():
+    assert run()[0] == 2
+    assert run("check")[0] == 2
+    assert run("check", "all", "--timeout", "0")[0] == 2
+    assert run("frobnicate")[0] == 2

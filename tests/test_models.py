@@ -1,0 +1,87 @@
+"""The paper's four drill models are proved; the corpus's known-invalid
+entries are never proved; its valid entries are never refuted."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import ENCODINGS
+from drillsmt.checker import check_file
+from drillsmt.verdict import Verdict
+
+MODELS = sorted(ENCODINGS.glob("*.kyx"))
+
+
+def test_there_are_four_models():
+    assert [m.name for m in MODELS] == ["1-basic-motion.kyx", "2-angular-motion.kyx",
+                                        "3-friction.kyx", "4-time-triggered.kyx"]
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
+def test_model_is_proved(path):
+    [r] = check_file(str(path))
+    assert r.verdict == Verdict.PROVED, r.message
+    assert r.obligations and all(o.status == "valid" for o in r.obligations if o.used)
+
+
+def _mutate(path, old, new, tmp_path):
+    text = path.read_text()
+    assert old in text, old
+    out = tmp_path / path.name
+    out.write_text(text.replace(old, new))
+    return out
+
+
+@pytest.mark.parametrize("model,old,new", [
+    # time-triggered: the guard after T removed
+    ("4-time-triggered.kyx", "?(wob = 0 & u = 0 | a2*Jr*wFinal/c <= d - posFinal);", "?(true);"),
+    # time-triggered: the quadratic position bound also for a negative rate (paper, figure 5)
+    ("4-time-triggered.kyx", "posFinal := pos + a1*wob*T + a2*w*T;",
+     "posFinal := pos + a1*wob*T + a2*((u - friction)/Jr*T^2/2 + w*T);"),
+    # time-triggered: no t <= T in the domain
+    ("4-time-triggered.kyx", "& t <= T & t >= 0}", "& t >= 0}"),
+    # angular: torque allowed without the stopping-distance condition
+    ("2-angular-motion.kyx", "?(u > 0 & a2*Jr*w/c < d - pos);", "?(u > 0);"),
+    # friction: weight on bit allowed without the stopping-distance condition
+    ("3-friction.kyx", "?(wob > 0 & a2*Jr*w/c < d - pos);", "?(wob > 0);"),
+    # basic: braking weaker than the maximum
+    ("1-basic-motion.kyx", "++ acc := -B;", "++ acc := -B/2;"),
+])
+def test_broken_variants_are_not_proved(model, old, new, tmp_path):
+    [r] = check_file(str(_mutate(ENCODINGS / model, old, new, tmp_path)))
+    assert r.verdict in (Verdict.UNPROVED, Verdict.REFUTED), r.message
+
+
+def test_counterexample_file_is_never_proved(corpus_dir):
+    rs = check_file(str(corpus_dir / "projects-benchmarks-counterexample.kyx"), timeout=2)
+    assert len(rs) == 23
+    assert not [r.entry for r in rs if r.verdict == Verdict.PROVED]
+    # the plain ones are found as real counterexamples
+    refuted = {r.entry for r in rs if r.verdict == Verdict.REFUTED}
+    assert {"Unsound G, V", "Counterexample 3.18", "Counterexample 3.19"} <= refuted
+
+
+def test_bouncing_ball_cex_is_never_proved(corpus_dir):
+    [r] = check_file(str(corpus_dir / "release-bouncing-ball-cex.kyx"), timeout=2)
+    assert r.verdict != Verdict.PROVED
+
+
+VALID = ["projects-benchmarks-basic.kyx", "projects-benchmarks-essential.kyx",
+         "projects-benchmarks-advanced.kyx", "projects-benchmarks-nonlinear.kyx",
+         "projects-benchmarks-nonlinear2.kyx", "projects-lfcps-tutorial-CoastingCar.kyx",
+         "projects-lics-lics4a-time-safe.kyx", "projects-popltutorial-time-safe.kyx",
+         "projects-lics-bouncing-ball.kyx", "release-basictutorial.kyx"]
+
+
+@pytest.mark.parametrize("name", VALID)
+def test_valid_files_are_never_refuted(corpus_dir, name):
+    rs = check_file(str(corpus_dir / name), timeout=1)
+    assert rs and not [r.entry for r in rs if r.verdict == Verdict.REFUTED]
+    assert not [r.message for r in rs if "internal error" in r.message]
+
+
+def test_small_case_studies_are_proved(corpus_dir):
+    for name in ["projects-lfcps-tutorial-CoastingCar.kyx", "projects-lics-lics4a-time-safe.kyx",
+                 "projects-popltutorial-time-safe.kyx", "projects-lics-bouncing-ball.kyx"]:
+        [r] = check_file(str(corpus_dir / name))
+        assert r.verdict == Verdict.PROVED, (name, r.message)
