@@ -83,31 +83,31 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")
     notes: List[str] = []
-    ok, results = _run(goals, timeout, notes)
+    ok, results = _run(goals, timeout, notes, z3backend.Session())
     return _decide(file, entry.name, results, notes, time.perf_counter() - t0)
 
 
-def _solve(ob: Obligation, timeout: float, option: str) -> ObligationResult:
+def _solve(ob: Obligation, timeout: float, option: str, session) -> ObligationResult:
     if ob.failure:
         return ObligationResult(ob, "failed", 0.0, ob.failure, option=option)
-    r = z3backend.check_valid(ob.hypotheses, ob.goal, timeout)
+    r = z3backend.check_valid(ob.hypotheses, ob.goal, timeout, session)
     return ObligationResult(ob, r.status, r.seconds, r.reason, r.model, option=option,
                             solver=r.solver)
 
 
-def _run(goals, timeout: float, notes: List[str], option: str = "") -> Tuple[bool, list]:
+def _run(goals, timeout: float, notes: List[str], session, option: str = "") -> Tuple[bool, list]:
     """Solve a goal tree. An AnyOf takes its first option whose obligations
     are all valid; the options tried before it are kept, marked unused."""
     ok, out = True, []
     for g in goals:
         if isinstance(g, Obligation):
-            res = _solve(g, timeout, option)
+            res = _solve(g, timeout, option, session)
             out.append(res)
             ok = ok and res.status == "valid"
             continue
         tried, chosen = [], None
         for label, sub in g.options:
-            sub_ok, sub_res = _run(sub, timeout, notes, label)
+            sub_ok, sub_res = _run(sub, timeout, notes, session, label)
             if sub_ok:
                 chosen = (label, sub_res)
                 break

@@ -99,6 +99,8 @@ class ObligationGenerator:
         self.taken = set(model.names)
         self.count = 0
         self.assumptions: list = []     # top-level antecedents, as written: the precondition
+        self._conditions: dict = {}     # (ODE, formula) -> dI condition, in the ODE's own names
+        self._solutions: dict = {}      # ODE -> polynomial solution or None
 
     # ------------------------------------------------------------ helpers
     def fresh(self, base: str) -> str:
@@ -221,7 +223,6 @@ class ObligationGenerator:
     def ode(self, a: ir.ODE, rest, post: Post, st: State) -> list:
         env = st.env
         xs = [x for x, _ in a.eqs]
-        initial = {x: env.get(x, ir.Var(x)) for x in xs}
         evolving = {x: self.fresh(x) for x in xs}
         env_f = dict(env)
         env_f.update({x: ir.Var(n) for x, n in evolving.items()})
@@ -229,8 +230,6 @@ class ObligationGenerator:
             _plain(rhs, "an ODE right-hand side")
         if (a.domain is not None and has_modality(a.domain)) or any(map(has_modality, a.invariants)):
             raise Unsupported("a modality in an ODE domain or annotation")
-        field = {evolving[x]: substitute(rhs, env_f) for x, rhs in a.eqs}
-        ev = frozenset(evolving.values())
         dom = a.domain if a.domain is not None else ir.TrueF()
         _plain(dom, "an ODE domain")
         dom_f = substitute(dom, env_f)
@@ -241,20 +240,26 @@ class ObligationGenerator:
         last = not rest and not has_modality(post[0])
 
         if not a.invariants:
-            solution = solve_polynomial(field, initial, evolving)
+            solution = self._solution(a)
             if solution is not None:
                 dur, r = self.fresh("t"), self.fresh("r")
-                sym = sympy.Symbol(dur, real=True)
-                sol = {x: from_sympy(sympy.expand(e.subs(_T, sym))) for x, e in solution.items()}
+                sol = {x: substitute(t, {**env, _DURATION: ir.Var(dur)})
+                       for x, t in solution.items()}
                 return self.solved(sol, dur, r, dom, rest, post, st)
 
+        # Derivatives are taken once per ODE in the variables' own names and
+        # then instantiated: a Lie derivative commutes with substituting
+        # values for the symbols the ODE does not change (the store's old
+        # versions, and old(x) placeholders).
+        ghosts = {_old_name(x): env.get(x, ir.Var(x)) for x in free_symbols(a)}
+        at_start = {**env, **ghosts}
+        along = {**env_f, **ghosts}
         goals, cuts = [], []
         for i, c in enumerate(a.invariants, 1):
-            c_now = resolve_old(substitute(c, env), initial)
-            c_f = resolve_old(substitute(c, env_f), initial)
+            c0 = _placeholders(c)
             label = f"ode: cut {i} ({_clip(printer.formula(c))})"
-            goals += self.di(st.at(label), c_now, c_f, dom_f, tuple(cuts), field, ev)
-            cuts.append(c_f)
+            goals += self.di(st.at(label), a, c0, at_start, along, dom_f, tuple(cuts))
+            cuts.append(substitute(c0, along))
         after = replace(st.assign({x: ir.Var(n) for x, n in evolving.items()}), exact=False)
         after = after.fact(dom_f, *cuts)
         if not last:
@@ -262,23 +267,43 @@ class ObligationGenerator:
         parts = conjuncts(post[0])
         for k, g in enumerate(parts, 1):
             tag = f" [{k}/{len(parts)}]" if len(parts) > 1 else ""
-            g_now, g_f = substitute(g, env), substitute(g, env_f)
-            dw = (("dW", (self.obligation(after.at(f"ode: dW{tag}"), "dW", g_f),)),)
-            di = (("dI", tuple(self.di(st.at(f"ode: dI{tag}"), g_now, g_f, dom_f,
-                                       tuple(cuts), field, ev))),)
+            dw = (("dW", (self.obligation(after.at(f"ode: dW{tag}"), "dW",
+                                          substitute(g, env_f)),)),)
+            di = (("dI", tuple(self.di(st.at(f"ode: dI{tag}"), a, g, at_start, along, dom_f,
+                                       tuple(cuts)))),)
             # annotated: the paper's strategy is cuts then dW; unannotated: dI first
             goals.append(AnyOf("ode goal", dw + di if a.invariants else di + dw))
         return goals
 
-    def di(self, st: State, now: ir.Formula, f_ev: ir.Formula, dom: ir.Formula,
-           cuts: tuple, field: Dict[str, ir.Term], ev: frozenset) -> list:
-        init = self.obligation(st, "dI init", now, exact=False)
-        try:
-            cond = di_condition(f_ev, field, ev)
-        except NotDifferentiable as e:
-            return [init, self.obligation(st, "dI", None, failure=f"dI not applicable: {e}")]
+    def di(self, st: State, a: ir.ODE, f: ir.Formula, at_start: dict, along: dict,
+           dom: ir.Formula, cuts: tuple) -> list:
+        """dI for ``f`` (in the ODE's own variable names, old() as
+        placeholders): f holds at the start; its condition holds along."""
+        init = self.obligation(st, "dI init", substitute(f, at_start), exact=False)
+        key = (a, f)
+        cond = self._conditions.get(key)
+        if cond is None:
+            field = {x: rhs for x, rhs in a.eqs}
+            try:
+                cond = di_condition(f, field, frozenset(field))
+            except NotDifferentiable as e:
+                cond = f"dI not applicable: {e}"
+            self._conditions[key] = cond
+        if isinstance(cond, str):
+            return [init, self.obligation(st, "dI", None, failure=cond)]
         hs = st.fact(dom, *cuts)
-        return [init, self.obligation(hs, "dI", cond, exact=False)]
+        return [init, self.obligation(hs, "dI", substitute(cond, along), exact=False)]
+
+    def _solution(self, a: ir.ODE):
+        """The ODE's polynomial solution in its own names (x for the initial
+        value, ``_DURATION`` for the time), cached per ODE; None if it has none."""
+        if a not in self._solutions:
+            field = {x: rhs for x, rhs in a.eqs}
+            sol = solve_polynomial(field, {x: ir.Var(x) for x in field}, {x: x for x in field})
+            self._solutions[a] = None if sol is None else {
+                x: from_sympy(sympy.expand(e.subs(_T, sympy.Symbol(_DURATION, real=True))))
+                for x, e in sol.items()}
+        return self._solutions[a]
 
     def solved(self, sol_s, dur: str, r: str, dom, rest, post: Post, st: State) -> list:
         sol_r = {x: substitute(t, {dur: ir.Var(r)}) for x, t in sol_s.items()}
@@ -287,6 +312,26 @@ class ObligationGenerator:
         check = FlowCheck(dur, r, substitute(dom, st.assign(sol_r).env))
         after = replace(after, flow_checks=after.flow_checks + (check,)).at("ode: solve")
         return self.execute(rest, (post[0], "solve") if not rest else post, after)
+
+
+_DURATION = "dur#"     # '#' cannot occur in .kyx names: no clash with user symbols
+
+
+def _old_name(x: str) -> str:
+    return f"old#{x}"
+
+
+def _placeholders(f: ir.Formula) -> ir.Formula:
+    """old(x) -> a constant placeholder symbol, so sympy treats it as such."""
+    from ..frontend.walk import map_formula_terms, map_term
+
+    def leaf(t):
+        if isinstance(t, ir.Old):
+            if not isinstance(t.arg, ir.Var):
+                raise Unsupported("old() of something other than a variable")
+            return ir.Var(_old_name(t.arg.name))
+        return None
+    return map_formula_terms(f, lambda t: map_term(t, leaf))
 
 
 def _clip(s: str, width: int = 40) -> str:

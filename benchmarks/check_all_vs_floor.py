@@ -1,0 +1,71 @@
+"""Time ``python -m drillsmt check all`` against the import floor.
+
+The floor is ``python -c "import z3, sympy"``: the cost of loading the two
+libraries drillsmt cannot do without. Both commands run interleaved, side by
+side in one run, N times each (default 7); the script prints the median wall
+and CPU seconds of each and the ratio of the medians. The machine is shared
+and noisy, so only the ratio of interleaved runs means anything.
+
+Usage:  python benchmarks/check_all_vs_floor.py [-n N] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+COMMANDS = {
+    "floor": [sys.executable, "-c", "import z3, sympy"],
+    "check all": [sys.executable, "-m", "drillsmt", "check", "all"],
+}
+
+
+def run_once(cmd) -> tuple[float, float]:
+    t0 = time.perf_counter()
+    before = os.times()
+    p = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    after = os.times()
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} exited {p.returncode}: {p.stderr.decode()[-500:]}")
+    cpu = (after.children_user - before.children_user) + (after.children_system
+                                                         - before.children_system)
+    return wall, cpu
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("-n", type=int, default=7, help="runs of each command (default 7)")
+    ap.add_argument("--json", metavar="FILE", help="also write the numbers as JSON")
+    args = ap.parse_args()
+    samples = {k: [] for k in COMMANDS}
+    run_once(COMMANDS["check all"])            # warm the file cache
+    for _ in range(args.n):
+        for name, cmd in COMMANDS.items():   # interleaved: same noise for both
+            samples[name].append(run_once(cmd))
+    out = {}
+    for name, xs in samples.items():
+        out[name] = {"wall_median": statistics.median(w for w, _ in xs),
+                     "cpu_median": statistics.median(c for _, c in xs),
+                     "wall_all": [round(w, 4) for w, _ in xs]}
+        print(f"{name:10s} wall median {out[name]['wall_median']:.3f} s   "
+              f"cpu median {out[name]['cpu_median']:.3f} s   ({args.n} runs)")
+    rw = out["check all"]["wall_median"] / out["floor"]["wall_median"]
+    rc = out["check all"]["cpu_median"] / out["floor"]["cpu_median"]
+    out["ratio_wall"], out["ratio_cpu"] = rw, rc
+    print(f"ratio check all / floor: wall {rw:.2f}x, cpu {rc:.2f}x   (goal: within 2x)")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

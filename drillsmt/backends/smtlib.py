@@ -1,0 +1,210 @@
+"""First-order IR -> SMT-LIB 2 text (trusted core: the translation to solvers).
+
+One writer per entry: each formula object is written once (memo by
+identity) together with what the query around it must know: the symbols to
+declare, the divisors met (so the back end can demand they are non-zero),
+and whether it uses quantifiers or uninterpreted symbols. Nothing here
+calls a solver, so the same text serves Z3's parser now and SMT-LIB export
+for other solvers later.
+
+Names: program symbols are written as they are (quoted with |...| when not a
+simple SMT-LIB symbol). Quantified variables are renamed ``x!bN`` inside
+their quantifier, so a divisor under a quantifier can be checked with its
+bound variable free (for all of its values), without clashing with a free
+symbol of the same name.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Dict, FrozenSet, List, Tuple
+
+from ..frontend import ir, printer
+
+_SIMPLE = re.compile(r"^[A-Za-z~!@$%^&*_+=<>.?/-][A-Za-z0-9~!@$%^&*_+=<>.?/-]*$")
+
+INTERPRETED = ("abs", "min", "max")
+
+
+class NotFirstOrder(Exception):
+    pass
+
+
+def symbol(name: str) -> str:
+    return name if _SIMPLE.match(name) else "|" + name.replace("|", "_") + "|"
+
+
+def number(v: Fraction) -> str:
+    def nat(n: int) -> str:
+        return f"{n}.0"
+    p, q = v.numerator, v.denominator
+    body = nat(abs(p)) if q == 1 else f"(/ {nat(abs(p))} {nat(q)})"
+    return body if p >= 0 else f"(- {body})"
+
+
+@dataclass(frozen=True)
+class Text:
+    """A formula written in SMT-LIB with what its query needs to declare."""
+    smt: str
+    consts: FrozenSet[str]                        # free real constants
+    funs: FrozenSet[Tuple[str, int, str]]         # (name, arity, "Real" | "Bool")
+    divisors: Tuple[Tuple[str, str], ...]         # (as .kyx text, as SMT-LIB)
+    bound: FrozenSet[str]                         # renamed bound variables used in divisors
+    quantified: bool
+    uninterpreted: bool
+
+
+class Writer:
+    def __init__(self):
+        self._memo: Dict[int, Tuple[object, Text]] = {}
+        self._nbound = 0
+
+    def formula(self, f: ir.Formula) -> Text:
+        hit = self._memo.get(id(f))
+        if hit is None:
+            w = _One(self)
+            smt = w.formula(f, {})
+            hit = (f, Text(smt, frozenset(w.consts), frozenset(w.funs), tuple(w.divisors),
+                           frozenset(w.bound_in_divisors), w.quantified, w.uninterpreted))
+            self._memo[id(f)] = hit
+        return hit[1]
+
+    def fresh_bound(self, x: str) -> str:
+        self._nbound += 1
+        return f"{x}!b{self._nbound}"
+
+
+class _One:
+    def __init__(self, writer: Writer):
+        self.writer = writer
+        self.consts: set = set()
+        self.funs: set = set()
+        self.divisors: List[Tuple[str, str]] = []
+        self.bound_in_divisors: set = set()
+        self.quantified = False
+        self.uninterpreted = False
+
+    def divisor(self, t: ir.Term, smt: str, bound: Dict[str, str]):
+        lit = t.arg if isinstance(t, ir.Neg) else t
+        if isinstance(lit, ir.Number) and lit.value != 0:
+            return                      # a non-zero literal needs no side condition
+        self.divisors.append((printer.term(t), smt))
+        from ..frontend.walk import term_symbols
+        for x in term_symbols(t):
+            if x in bound:
+                self.bound_in_divisors.add(bound[x])
+
+    def term(self, t: ir.Term, bound: Dict[str, str]) -> str:
+        if isinstance(t, ir.Number):
+            return number(t.value)
+        if isinstance(t, ir.Var):
+            if t.name in bound:
+                return bound[t.name]
+            self.consts.add(t.name)
+            return symbol(t.name)
+        if isinstance(t, ir.Neg):
+            return f"(- {self.term(t.arg, bound)})"
+        if isinstance(t, ir.BinOp):
+            a = self.term(t.left, bound)
+            if t.op == "^":
+                n = _int_exponent(t.right)
+                if n is None:
+                    raise NotFirstOrder(f"power with non-integer exponent: {printer.term(t)}")
+                if n == 0:
+                    return "1.0"
+                prod = a if abs(n) == 1 else f"(* {' '.join([a] * abs(n))})"
+                if n > 0:
+                    return prod
+                self.divisor(t.left, a, bound)
+                return f"(/ 1.0 {prod})"
+            b = self.term(t.right, bound)
+            if t.op == "/":
+                self.divisor(t.right, b, bound)
+            return f"({t.op} {a} {b})"
+        if isinstance(t, ir.FuncApp):
+            args = [self.term(a, bound) for a in t.args]
+            if not args:
+                self.consts.add(t.name)
+                return symbol(t.name)
+            if t.name == "abs" and len(args) == 1:
+                return f"(ite (>= {args[0]} 0.0) {args[0]} (- {args[0]}))"
+            if t.name in ("min", "max") and len(args) == 2:
+                op = "<=" if t.name == "min" else ">="
+                return f"(ite ({op} {args[0]} {args[1]}) {args[0]} {args[1]})"
+            # exp, sin, user functions: uninterpreted (sound for validity)
+            self.uninterpreted = True
+            self.funs.add((t.name, len(args), "Real"))
+            return f"({symbol(t.name)} {' '.join(args)})"
+        raise NotFirstOrder(f"{type(t).__name__} in a first-order obligation")
+
+    def formula(self, f: ir.Formula, bound: Dict[str, str]) -> str:
+        if isinstance(f, ir.TrueF):
+            return "true"
+        if isinstance(f, ir.FalseF):
+            return "false"
+        if isinstance(f, ir.Cmp):
+            a, b = self.term(f.left, bound), self.term(f.right, bound)
+            if f.op == "!=":
+                return f"(not (= {a} {b}))"
+            return f"({f.op} {a} {b})"
+        if isinstance(f, ir.PredApp):
+            self.uninterpreted = True
+            self.funs.add((f.name, len(f.args), "Bool"))
+            if not f.args:
+                return symbol(f.name)
+            return f"({symbol(f.name)} {' '.join(self.term(a, bound) for a in f.args)})"
+        if isinstance(f, ir.Not):
+            return f"(not {self.formula(f.arg, bound)})"
+        ops = {ir.And: "and", ir.Or: "or", ir.Imply: "=>", ir.Equiv: "="}
+        for cls, op in ops.items():
+            if isinstance(f, cls):
+                return f"({op} {self.formula(f.left, bound)} {self.formula(f.right, bound)})"
+        if isinstance(f, (ir.Forall, ir.Exists)):
+            self.quantified = True
+            inner = dict(bound)
+            names = []
+            for x in f.vars:
+                inner[x] = self.writer.fresh_bound(x)
+                names.append(inner[x])
+            q = "forall" if isinstance(f, ir.Forall) else "exists"
+            decl = " ".join(f"({n} Real)" for n in names)
+            return f"({q} ({decl}) {self.formula(f.body, inner)})"
+        raise NotFirstOrder(f"{type(f).__name__} in a first-order obligation")
+
+
+def _int_exponent(t: ir.Term):
+    if isinstance(t, ir.Number) and t.value.denominator == 1:
+        return int(t.value)
+    if isinstance(t, ir.Neg) and isinstance(t.arg, ir.Number) and t.arg.value.denominator == 1:
+        return -int(t.arg.value)
+    return None
+
+
+def declarations(texts) -> str:
+    consts, funs, bound = set(), set(), set()
+    for t in texts:
+        consts |= t.consts
+        funs |= t.funs
+        bound |= t.bound
+    out = [f"(declare-const {symbol(c)} Real)" for c in sorted(consts)]
+    out += [f"(declare-const {b} Real)" for b in sorted(bound)]
+    for name, arity, sort in sorted(funs):
+        out.append(f"(declare-fun {symbol(name)} ({' '.join(['Real'] * arity)}) {sort})")
+    return "\n".join(out)
+
+
+def validity_query(hyps: List[Text], goal: Text) -> Tuple[str, List[Tuple[str, str]]]:
+    """The assertions whose unsatisfiability means: the hypotheses imply the
+    goal and every divisor met is non-zero. Returns (text, divisors)."""
+    seen: Dict[str, str] = {}
+    for t in hyps + [goal]:
+        for shown, smt in t.divisors:
+            seen.setdefault(smt, shown)
+    lines = [declarations(hyps + [goal])]
+    lines += [f"(assert {h.smt})" for h in hyps]
+    zeros = " ".join(f"(= {smt} 0.0)" for smt in seen)
+    lines.append(f"(assert (or (not {goal.smt}) {zeros}))" if zeros
+                 else f"(assert (not {goal.smt}))")
+    return "\n".join(lines), [(shown, smt) for smt, shown in seen.items()]
