@@ -118,8 +118,8 @@ def _run(goals, timeout: float, notes: List[str], session, option: str = "") -> 
             if g.label == "loop invariant":
                 notes.append(f"loop invariant: used {chosen[0]}")
             elif tried:
-                notes.append(f"{g.label} on {chosen[1][0].obligation.branch}: "
-                             f"{', '.join(t for t, _ in tried)} failed, {chosen[0]} proved it")
+                notes.append(f"{g.label}: {', '.join(t for t, _ in tried)} failed, "
+                             f"{chosen[0]} proved it")
         else:
             ok = False
             for _, rs in tried:
@@ -129,6 +129,10 @@ def _run(goals, timeout: float, notes: List[str], session, option: str = "") -> 
 
 def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
             seconds: float) -> EntryResult:
+    counts: Dict[str, int] = {}
+    for n in notes:
+        counts[n] = counts.get(n, 0) + 1
+    notes = [n if k == 1 else f"{n} ({k} times)" for n, k in counts.items()]
     live = [r for r in results if r.used]
     # An AnyOf that failed keeps every option's results as "used": the
     # verdict then looks at all of them.

@@ -36,7 +36,8 @@ def entry_json(r: EntryResult) -> dict:
                 "id": o.obligation.id,
                 "rule": o.obligation.rule,
                 "branch": o.obligation.branch,
-                "status": o.status if o.used else f"{o.status} (alternative not taken)",
+                "status": o.status,
+                "taken": o.used,          # False: an alternative tried and not used
                 "seconds": round(o.seconds, 6),
                 **({"reason": o.reason} if o.reason else {}),
                 **({"solver": o.solver} if o.solver else {}),
@@ -51,8 +52,18 @@ def results_json(results: List[EntryResult]) -> str:
     return json.dumps({"results": [entry_json(r) for r in results]}, indent=2)
 
 
+def _compact(branch: str) -> str:
+    """Table form of a branch path: 'choice 2 (u := 0)' -> '#2 (u := 0)'."""
+    b = branch[len("loop / "):] if branch.startswith("loop / ") else branch
+    return b.replace("choice ", "#")
+
+
 def _trim(s: str, w: int) -> str:
-    return s if len(s) <= w else s[: w - 1] + "…"
+    """Shorten from the middle: a branch's start and its end both matter."""
+    if len(s) <= w:
+        return s
+    head = w // 3
+    return s[:head] + "…" + s[len(s) - (w - head - 1):]
 
 
 def entry_text(r: EntryResult, verbose: bool = False) -> str:
@@ -64,7 +75,8 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
         for o in r.obligations:
             st = o.status if o.used else f"({o.status}, not taken)"
             rows.append((o.obligation.id, o.obligation.rule,
-                         _trim(o.obligation.branch, 999 if verbose else 78), st,
+                         o.obligation.branch if verbose else _trim(_compact(o.obligation.branch), 100),
+                         st,
                          f"{o.seconds:.4f}"))
         widths = [max(len(row[i]) for row in rows) for i in range(5)]
         for row in rows:

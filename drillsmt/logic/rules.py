@@ -64,10 +64,15 @@ Post = Tuple[ir.Formula, str]   # postcondition still to show, and the rule that
 
 
 def _short(node, width: int = 32) -> str:
+    """A branch's first statement, briefly: names a choice in a branch path."""
     if isinstance(node, ir.Seq):
         node = node.first
-    s = printer.program(node) if not isinstance(node, tuple) else ""
-    s = s.rstrip(";")
+    if isinstance(node, ir.ODE):
+        # event-triggered models tell their ODEs apart by the domain
+        s = "ode" + (f" & {printer.formula(node.domain)}" if node.domain is not None else "")
+        width += 12
+    else:
+        s = printer.program(node).rstrip(";")
     return s if len(s) <= width else s[: width - 3] + "..."
 
 
@@ -257,7 +262,7 @@ class ObligationGenerator:
         goals, cuts = [], []
         for i, c in enumerate(a.invariants, 1):
             c0 = _placeholders(c)
-            label = f"ode: cut {i} ({_clip(printer.formula(c))})"
+            label = f"ode: cut {i} ({_clip(printer.formula(c), 28)})"
             goals += self.di(st.at(label), a, c0, at_start, along, dom_f, tuple(cuts))
             cuts.append(substitute(c0, along))
         after = replace(st.assign({x: ir.Var(n) for x, n in evolving.items()}), exact=False)
