@@ -24,7 +24,7 @@ from .frontend.elaborate import elaborate
 from .frontend.parser import parse_archive
 from .frontend.walk import substitute
 from .logic import evaluate
-from .logic.obligations import AnyOf, Obligation
+from .logic.obligations import AnyOf, Obligation, flatten
 from .logic.rules import generate
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
 
@@ -82,37 +82,143 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
     except Exception as e:  # a bug in drillsmt: say so, never "proved"
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")
-    notes: List[str] = []
-    ok, results = _run(goals, timeout, notes, z3backend.Session())
+    session = z3backend.Session()
+    solved: Dict[str, ObligationResult] = _infeasible_branches(goals, timeout, session)
+    # Solve the goal tree in rounds: each round solves every obligation that
+    # the tree needs next (an AnyOf's later option only once the earlier
+    # ones failed), all at once, so that they can run in parallel. The
+    # outcome is the same as solving one by one in order.
+    while True:
+        notes: List[str] = []
+        needed: List[Obligation] = []
+        ok, results = _walk(goals, solved, needed, notes)
+        if not needed:
+            break
+        for ob, res in zip(needed, solve_all(needed, timeout, session)):
+            solved[ob.id] = res
     return _decide(file, entry.name, results, notes, time.perf_counter() - t0)
 
 
-def _solve(ob: Obligation, timeout: float, option: str, session) -> ObligationResult:
-    if ob.failure:
-        return ObligationResult(ob, "failed", 0.0, ob.failure, option=option)
-    r = z3backend.check_valid(ob.hypotheses, ob.goal, timeout, session)
-    return ObligationResult(ob, r.status, r.seconds, r.reason, r.model, option=option,
-                            solver=r.solver)
+class _Pool:
+    """Worker processes for solving (``-j``). Forked after Z3 is loaded, so a
+    worker costs a few milliseconds; queries travel as SMT-LIB text."""
+
+    jobs = 1
+    _pool = None
+
+    @classmethod
+    def get(cls):
+        if cls.jobs <= 1:
+            return None
+        if cls._pool is None:
+            import multiprocessing
+            cls._pool = multiprocessing.get_context("fork").Pool(cls.jobs)
+        return cls._pool
+
+    @classmethod
+    def close(cls):
+        if cls._pool is not None:
+            cls._pool.terminate()
+            cls._pool = None
 
 
-def _run(goals, timeout: float, notes: List[str], session, option: str = "") -> Tuple[bool, list]:
-    """Solve a goal tree. An AnyOf takes its first option whose obligations
-    are all valid; the options tried before it are kept, marked unused."""
+def set_jobs(n: int) -> None:
+    """Solve with ``n`` worker processes (1: in this process)."""
+    _Pool.close()
+    _Pool.jobs = max(1, n)
+
+
+def _solve_query(args):
+    q, timeout = args
+    return z3backend.solve(q, timeout)
+
+
+def solve_all(obligations: List[Obligation], timeout: float, session) -> List[ObligationResult]:
+    out: List[Optional[ObligationResult]] = [None] * len(obligations)
+    work = []
+    for i, ob in enumerate(obligations):
+        if ob.failure:
+            out[i] = ObligationResult(ob, "failed", 0.0, ob.failure)
+            continue
+        q = session.query(ob.hypotheses, ob.goal)
+        if isinstance(q, z3backend.SolverResult):
+            out[i] = ObligationResult(ob, q.status, q.seconds, q.reason, solver=q.solver)
+        else:
+            work.append((i, q))
+    pool = _Pool.get() if len(work) > 8 else None
+    if pool is not None:
+        answers = pool.map(_solve_query, [(q, timeout) for _, q in work],
+                           chunksize=max(1, len(work) // (4 * _Pool.jobs)))
+    else:
+        answers = [z3backend.solve(q, timeout) for _, q in work]
+    for (i, _), r in zip(work, answers):
+        ob = obligations[i]
+        out[i] = ObligationResult(ob, r.status, r.seconds, r.reason, r.model, solver=r.solver)
+    return out
+
+
+def _infeasible_branches(goals, timeout: float, session) -> Dict[str, ObligationResult]:
+    """Obligations valid because their branch is infeasible.
+
+    About half the branches of a controller are contradictory (a test that
+    cannot pass together with the domain at the start of the ODE, a sign
+    case that cannot occur). All obligations of one ODE on one branch share
+    their path condition (``Obligation.path``); one query per branch shows it
+    unsatisfiable, which makes each of them valid without solving it.
+    """
+    groups: Dict[tuple, List[Obligation]] = {}
+    for ob in flatten(goals):
+        if ob.path is None or ob.failure:
+            continue
+        prefix = ob.hypotheses[:ob.path]
+        groups.setdefault(tuple(map(id, prefix)), []).append(ob)
+    out: Dict[str, ObligationResult] = {}
+    for obs in groups.values():
+        if len(obs) < 3:            # not worth an extra query
+            continue
+        unsat, seconds = z3backend.contradictory(obs[0].hypotheses[:obs[0].path], timeout, session)
+        if not unsat:
+            continue
+        why = f"infeasible branch: its path condition is contradictory (one query for " \
+              f"{len(obs)} obligations)"
+        for k, ob in enumerate(obs):
+            out[ob.id] = ObligationResult(ob, "valid", seconds if k == 0 else 0.0, why,
+                                          solver=f"z3 {z3backend.VERSION}")
+    return out
+
+
+def _walk(goals, solved: Dict[str, ObligationResult], needed: List[Obligation],
+          notes: List[str], option: str = ""):
+    """Evaluate a goal tree against the results so far. Returns (ok, results)
+    where ok is True, False, or None while some obligation is still
+    unsolved (it is added to ``needed``). An AnyOf takes its first option
+    whose obligations are all valid; options tried before it are kept,
+    marked unused."""
     ok, out = True, []
     for g in goals:
         if isinstance(g, Obligation):
-            res = _solve(g, timeout, option, session)
-            out.append(res)
-            ok = ok and res.status == "valid"
+            res = solved.get(g.id)
+            if res is None:
+                needed.append(g)
+                ok = None
+                continue
+            out.append(replace(res, option=option))
+            if res.status != "valid" and ok is not None:
+                ok = False
             continue
-        tried, chosen = [], None
+        tried, chosen, pending = [], None, False
         for label, sub in g.options:
-            sub_ok, sub_res = _run(sub, timeout, notes, session, label)
+            sub_ok, sub_res = _walk(sub, solved, needed, notes, label)
+            if sub_ok is None:
+                pending = True
+                break
             if sub_ok:
                 chosen = (label, sub_res)
                 break
             tried.append((label, sub_res))
-        if chosen is not None:
+        if pending:
+            ok = None
+        elif chosen is not None:
             out += [replace(r, used=False) for _, rs in tried for r in rs]
             out += chosen[1]
             if g.label == "loop invariant":
@@ -121,7 +227,8 @@ def _run(goals, timeout: float, notes: List[str], session, option: str = "") -> 
                 notes.append(f"{g.label}: {', '.join(t for t, _ in tried)} failed, "
                              f"{chosen[0]} proved it")
         else:
-            ok = False
+            if ok is not None:
+                ok = False
             for _, rs in tried:
                 out += rs
     return ok, out

@@ -51,9 +51,14 @@ def main(argv=None) -> int:
     c.add_argument("--timeout", type=float, default=checker.DEFAULT_TIMEOUT, metavar="SECONDS",
                    help="solver time limit per obligation (default 10)")
     c.add_argument("-v", "--verbose", action="store_true", help="do not shorten branch names")
+    c.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
+                   help="solve obligations in N worker processes (default 1; 0: one per core)")
     args = ap.parse_args(argv)
     if args.timeout <= 0:
         ap.error("--timeout must be positive")
+    if args.jobs < 0:
+        ap.error("--jobs must be 0 or more")
+    checker.set_jobs(args.jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
     results = []
     try:
@@ -66,6 +71,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    finally:
+        checker.set_jobs(1)
     if args.json:
         print(report.results_json(results))
     else:

@@ -45,7 +45,13 @@ z3.set_param("sat.random_seed", SEED)
 z3.set_param("nlsat.seed", SEED)
 
 VERSION = z3.get_version_string()
-_NRA = z3.Then("simplify", "propagate-values", "solve-eqs", "qfnra-nlsat")
+# Two pipelines around the same decision procedure (nlsat):
+# _PROVE is lean (purify divisions, clause form, nlsat) and settles the
+# usual, valid obligation fastest, but cannot hand back a model, so a
+# satisfiable query comes back "unknown"; only then _MODEL (Z3's
+# qfnra-nlsat with equation solving) runs to decide it and give the model.
+_PROVE = z3.Then("simplify", "purify-arith", "tseitin-cnf", "nlsat")
+_MODEL = z3.Then("simplify", "propagate-values", "solve-eqs", "qfnra-nlsat")
 
 
 @dataclass(frozen=True)
@@ -67,45 +73,110 @@ class SolverResult:
     solver: str = f"z3 {VERSION}"
 
 
-Session = smtlib.Writer          # translations shared by one entry's obligations
+@dataclass(frozen=True)
+class Query:
+    """One validity question as SMT-LIB pieces: picklable, so that it can be
+    solved in another process."""
+    hypotheses: Tuple[smtlib.Text, ...]
+    goal: smtlib.Text
 
 
-def _solver(quantified: bool, uninterpreted: bool, timeout_s: float) -> z3.Solver:
-    s = z3.Solver() if quantified or uninterpreted else _NRA.solver()
+class Session:
+    """Translations shared by the obligations of one entry: neighbouring
+    branches share most hypotheses (the very same IR objects), each is
+    written as SMT-LIB once."""
+
+    def __init__(self):
+        self.writer = smtlib.Writer()
+
+    def formula(self, f: ir.Formula) -> smtlib.Text:
+        return self.writer.formula(f)
+
+    def query(self, hypotheses, goal: ir.Formula):
+        """The Query, or a SolverResult "unknown" if it is not first-order."""
+        try:
+            return Query(tuple(self.writer.formula(h) for h in hypotheses),
+                         self.writer.formula(goal))
+        except smtlib.NotFirstOrder as e:
+            return SolverResult("unknown", 0.0, f"unsupported: {e}")
+
+
+# Parsed ASTs, per process, by text and declarations: every formula is parsed
+# by Z3 once and reused by all later queries that contain it.
+_ASTS: dict = {}
+_ASTS_LIMIT = 50_000
+
+
+def _ast(smt: str, texts) -> z3.BoolRef:
+    key = (smt, frozenset().union(*(t.funs for t in texts)))
+    a = _ASTS.get(key)
+    if a is None:
+        if len(_ASTS) > _ASTS_LIMIT:
+            _ASTS.clear()
+        [a] = z3.parse_smt2_string(f"{smtlib.declarations(texts)}\n(assert {smt})")
+        _ASTS[key] = a
+    return a
+
+
+def _solver(quantified: bool, uninterpreted: bool, timeout_s: float, tactic=_MODEL) -> z3.Solver:
+    s = z3.Solver() if quantified or uninterpreted else tactic.solver()
     s.set("timeout", max(1, int(timeout_s * 1000)))
     return s
 
 
 def check_valid(hypotheses, goal: ir.Formula, timeout_s: float = 10.0,
-                session: Optional[smtlib.Writer] = None) -> SolverResult:
-    """Is ``/\\\\ hypotheses -> goal`` valid over the reals, every divisor
+                session: Optional[Session] = None) -> SolverResult:
+    """Is ``/\\ hypotheses -> goal`` valid over the reals, every divisor
     non-zero?"""
+    q = (session or Session()).query(hypotheses, goal)
+    return q if isinstance(q, SolverResult) else solve(q, timeout_s)
+
+
+def contradictory(hypotheses, timeout_s: float, session: Session) -> Tuple[bool, float]:
+    """Are the hypotheses unsatisfiable (so that any goal follows)? Only an
+    unsat answer counts; anything else is "no". Returns (answer, seconds)."""
     t0 = time.perf_counter()
-    session = session or smtlib.Writer()
-    try:
-        hs = [session.formula(h) for h in hypotheses]
-        g = session.formula(goal)
-    except smtlib.NotFirstOrder as e:
-        return SolverResult("unknown", time.perf_counter() - t0, f"unsupported: {e}")
-    query, divisors = smtlib.validity_query(hs, g)
-    quantified = any(t.quantified for t in hs + [g])
-    uninterpreted = any(t.uninterpreted for t in hs + [g])
-    s = _solver(quantified, uninterpreted, timeout_s)
-    s.from_string(query)
+    q = session.query(hypotheses, ir.FalseF())
+    if isinstance(q, SolverResult) or any(t.quantified or t.uninterpreted for t in q.hypotheses):
+        return False, time.perf_counter() - t0
+    s = _solver(False, False, timeout_s, _PROVE)
+    s.add(*[_ast(h.smt, [h]) for h in q.hypotheses])
+    return s.check() == z3.unsat, time.perf_counter() - t0
+
+
+def solve(q: Query, timeout_s: float) -> SolverResult:
+    t0 = time.perf_counter()
+    hs, g = list(q.hypotheses), q.goal
+    texts = hs + [g]
+    divisors: dict = {}
+    for t in texts:
+        for shown, smt in t.divisors:
+            divisors.setdefault(smt, shown)
+    quantified = any(t.quantified for t in texts)
+    uninterpreted = any(t.uninterpreted for t in texts)
+    zeros = [_ast(f"(= {smt} 0.0)", texts) for smt in divisors]
+    # valid iff hypotheses & (!goal | d1 = 0 | ...) is unsatisfiable
+    assertions = [_ast(h.smt, [h]) for h in hs]
+    not_goal = z3.Not(_ast(g.smt, [g]))
+    assertions.append(z3.Or(not_goal, *zeros) if zeros else not_goal)
+    plain = not (quantified or uninterpreted)
+    s = _solver(quantified, uninterpreted, timeout_s, _PROVE)
+    s.add(*assertions)
     r = s.check()
+    if r == z3.unknown and plain:
+        remaining = timeout_s - (time.perf_counter() - t0)
+        if remaining > 0:
+            s = _solver(quantified, uninterpreted, remaining, _MODEL)
+            s.add(*assertions)
+            r = s.check()
     if r == z3.unknown:
         return SolverResult("unknown", time.perf_counter() - t0, s.reason_unknown() or "unknown")
     if r == z3.unsat:
         return SolverResult("valid", time.perf_counter() - t0)
     m = s.model()
-    values = _model_values(m, hs + [g])
-    zero = []
-    if divisors:
-        decls = smtlib.declarations(hs + [g])
-        for shown, smt in divisors:
-            [eq] = z3.parse_smt2_string(f"{decls}\n(assert (= {smt} 0.0))")
-            if z3.is_true(m.eval(eq, model_completion=True)):
-                zero.append(shown)
+    values = _model_values(m, texts)
+    zero = [shown for (smt, shown), eq in zip(divisors.items(), zeros)
+            if z3.is_true(m.eval(eq, model_completion=True))]
     seconds = time.perf_counter() - t0
     if zero:
         # The countermodel divides by zero: a missing side condition, not a

@@ -39,7 +39,11 @@ class Obligation:
     failure: str = ""                 # non-empty: the rule did not apply, never valid
     exact: bool = False               # invalid + confirmed model = a real counterexample
     flow_checks: Tuple[FlowCheck, ...] = ()
-    initial: Tuple[str, ...] = ()     # names of the state/constant symbols at the start
+    # The first ``path`` hypotheses are the path condition shared by all the
+    # obligations of one ODE on one branch (None: all of them). If those
+    # alone are contradictory the branch is infeasible and the obligation
+    # valid; the checker tests that once per branch.
+    path: Optional[int] = None
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,7 @@ class State:
     path: Tuple[str, ...]
     exact: bool = True                          # no over-approximation on this path yet
     flow_checks: Tuple[FlowCheck, ...] = ()
+    path_len: Optional[int] = None              # facts[:path_len]: this ODE's path condition
 
     @property
     def env(self) -> Dict[str, ir.Term]:
@@ -120,6 +121,7 @@ class ObligationGenerator:
             id=f"O{self.count}", rule=rule, branch=" / ".join(st.path) or "(top)",
             hypotheses=st.facts, goal=goal, note=note, failure=failure,
             exact=st.exact if exact is None else exact, flow_checks=st.flow_checks,
+            path=st.path_len,
         )
 
     def generate(self) -> list:
@@ -242,6 +244,7 @@ class ObligationGenerator:
         # the domain at the start is a fact about the old values (as in
         # KeYmaera X's dI, whose initial premise assumes the domain).
         st = st.fact(substitute(dom, env))
+        st = replace(st, path_len=len(st.facts))
         last = not rest and not has_modality(post[0])
 
         if not a.invariants:
@@ -371,7 +374,9 @@ def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
             e = e.subs({sympy.Symbol(d, real=True): solved[d] for d in deps})
             if not e.is_polynomial(_T):
                 return None
-            solved[n] = sympy.expand(x0 + sympy.integrate(e, (_T, 0, _T)))
+            # polynomial antiderivative vanishing at 0 (sympy.integrate is
+            # general and ~100x slower on these)
+            solved[n] = sympy.expand(x0 + sympy.Poly(e, _T).integrate().as_expr())
             del pending[n]
             progress = True
         if not progress:
