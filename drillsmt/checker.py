@@ -96,7 +96,7 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
             break
         for ob, res in zip(needed, solve_all(needed, timeout, session)):
             solved[ob.id] = res
-    return _decide(file, entry.name, results, notes, time.perf_counter() - t0)
+    return _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names)
 
 
 class _Pool:
@@ -235,7 +235,7 @@ def _walk(goals, solved: Dict[str, ObligationResult], needed: List[Obligation],
 
 
 def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
-            seconds: float) -> EntryResult:
+            seconds: float, source_names=frozenset()) -> EntryResult:
     counts: Dict[str, int] = {}
     for n in notes:
         counts[n] = counts.get(n, 0) + 1
@@ -249,7 +249,9 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
         if r.status == "invalid":
             genuine, why = confirm(r)
             if genuine:
-                cex = Counterexample(r.obligation.id, r.obligation.branch, r.model, True, why)
+                cex = Counterexample(r.obligation.id, r.obligation.branch, r.model, True, why,
+                                     _initial(r.model, source_names),
+                                     tuple(fc.duration for fc in r.obligation.flow_checks))
                 return EntryResult(file, name, Verdict.REFUTED, seconds,
                                    f"refuted: {r.obligation.rule} on {r.obligation.branch} has a "
                                    f"real counterexample ({why})", tuple(results), cex,
@@ -260,7 +262,8 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
         if first.status == "invalid":
             _, why = confirm(first)
             cex = Counterexample(first.obligation.id, first.obligation.branch, first.model,
-                                 False, why)
+                                 False, why, _initial(first.model, source_names),
+                                 tuple(fc.duration for fc in first.obligation.flow_checks))
         what = first.reason or ("invalid" if first.status == "invalid" else "failed")
         return EntryResult(file, name, Verdict.UNPROVED, seconds,
                            f"unproved: {first.obligation.id} {first.obligation.rule} on "
@@ -274,6 +277,12 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     return EntryResult(file, name, Verdict.PROVED, seconds,
                        f"proved: {len(live)} obligations valid", tuple(results), None,
                        tuple(notes))
+
+
+def _initial(model, source_names) -> tuple:
+    # symbols named in the source are the initial state; the others are
+    # values the run chose (x := *, durations) or later versions of variables
+    return tuple(n for n, _ in model if n in source_names)
 
 
 def confirm(r: ObligationResult) -> Tuple[bool, str]:

@@ -22,6 +22,8 @@ def entry_json(r: EntryResult) -> dict:
             "genuine": c.genuine,
             "explanation": c.explanation,
             "state": {k: v.exact for k, v in c.state},
+            "initial": list(c.initial),
+            "durations": list(c.durations),
             "decimal": {k: v.decimal for k, v in c.state},
         }
     return {
@@ -91,9 +93,15 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
         kind = "real counterexample" if c.genuine else "counterexample to the obligation " \
                                                       "(not a confirmed run)"
         lines.append(f"   {kind} for {c.obligation} on {c.branch}: {c.explanation}")
-        for k, v in c.state:
-            dec = f"  (= {v.decimal})" if v.decimal != v.exact else ""
-            lines.append(f"     {k} = {v.exact}{dec}")
+        groups = [("initial state", [kv for kv in c.state if kv[0] in c.initial]),
+                  ("along the run", [kv for kv in c.state if kv[0] not in c.initial])]
+        for title, kvs in groups:
+            if kvs:
+                lines.append(f"     {title}:")
+            for k, v in kvs:
+                dec = f"  (= {v.decimal})" if v.decimal != v.exact else ""
+                role = "  (duration of an ODE)" if k in c.durations else ""
+                lines.append(f"       {k} = {v.exact}{dec}{role}")
     return "\n".join(lines)
 
 

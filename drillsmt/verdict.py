@@ -62,6 +62,8 @@ class Counterexample:
     state: Tuple[Tuple[str, Value], ...]
     genuine: bool                     # confirmed run of the Problem (verdict refuted)
     explanation: str
+    initial: Tuple[str, ...] = ()     # which names of ``state`` are the initial state
+    durations: Tuple[str, ...] = ()   # which are the durations of solved ODEs
 
 
 @dataclass(frozen=True)

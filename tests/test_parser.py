@@ -161,12 +161,15 @@ Theorem lab : "second"
   ProgramVariables Real y; End.
   Problem y = 1 -> [y := y + 1;]y = 2 End.
 End.
+
+Lemma "third" Problem true End. End.
+Exercise "fourth" Problem true End. End.
 '''
 
 
 def test_archive_entries_and_blocks():
     a = parse_archive(ARCHIVE, "a.kyx")
-    assert [e.kind for e in a.entries] == ["ArchiveEntry", "Theorem"]
+    assert [e.kind for e in a.entries] == ["ArchiveEntry", "Theorem", "Lemma", "Exercise"]
     e = a.entries[0]
     assert e.description == "with metadata"
     assert ("Citation", "after the tactic") in e.metadata

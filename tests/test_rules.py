@@ -223,3 +223,31 @@ def test_unsupported_constructs_are_named():
 def test_modal_assumption_is_dropped_soundly():
     # the unsound Barcan formula of the corpus: never proved
     assert check("Real x;", "\\forall x [x:=0;]x>=0 -> [x:=0;]\\forall x x>=0") in NOT_PROVED
+
+
+# ------------------------------------------------- infeasible branches
+def test_infeasible_branch_is_valid_feasible_one_is_checked():
+    # the branch ?x > 1 contradicts x = 0: its ODE obligations hold vacuously
+    f = ("x = 0 -> [{ ?x > 1; ++ ?x <= 0; }"
+         " {x' = -1 - x^2}@invariant(x <= old(x), x <= 1)]x <= 0")
+    assert check("Real x;", f) == "proved"
+    # the same with a feasible bad branch must not be proved
+    g = ("x = 0 -> [{ ?x >= 0; x := x + 2; ++ ?x <= 0; }"
+         " {x' = -1 - x^2}@invariant(x <= old(x), x <= 1)]x <= 0")
+    assert check("Real x;", g) in NOT_PROVED
+
+
+def test_parallel_workers_give_the_same_verdicts():
+    import json
+    import subprocess
+    import sys
+    from conftest import ROOT
+
+    def run(j):
+        p = subprocess.run([sys.executable, "-m", "drillsmt", "check", "all", "--json", "-j", j],
+                           cwd=ROOT, capture_output=True, text=True, timeout=300)
+        doc = json.loads(p.stdout)
+        return p.returncode, [(r["entry"], r["verdict"], r["message"],
+                               [(o["id"], o["rule"], o["branch"], o["status"], o["taken"])
+                                for o in r["obligations"]]) for r in doc["results"]]
+    assert run("1") == run("2")
