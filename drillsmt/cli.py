@@ -71,6 +71,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:       # output piped into head & co.: stop quietly
+        sys.stderr.close()
+        return 0
     finally:
         checker.set_jobs(1)
     if args.json:

@@ -55,9 +55,9 @@ def results_json(results: List[EntryResult]) -> str:
 
 
 def _compact(branch: str) -> str:
-    """Table form of a branch path: 'choice 2 (u := 0)' -> '#2 (u := 0)'."""
+    """Table form of a branch path: 'ctrl choice 2 (u := 0)' -> 'ctrl#2 (u := 0)'."""
     b = branch[len("loop / "):] if branch.startswith("loop / ") else branch
-    return b.replace("choice ", "#")
+    return b.replace(" choice ", "#").replace("choice ", "#")
 
 
 def _trim(s: str, w: int) -> str:

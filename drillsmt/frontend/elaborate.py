@@ -227,8 +227,20 @@ class _Elaborator:
                 return a
             if a.name in stack:
                 raise self.err(a, "a non-recursive program", f"'{a.name}' used in itself")
-            return self.program(d.body, bound, stack + (a.name,))
+            return _origin(self.program(d.body, bound, stack + (a.name,)), a.name)
         raise TypeError(a)
+
+
+def _origin(a: ir.Program, name: str) -> ir.Program:
+    """Mark the choices written directly in HP ``name`` with its name."""
+    if isinstance(a, ir.Choice):
+        return replace(a, left=_origin(a.left, name), right=_origin(a.right, name),
+                       origin=a.origin or name)
+    if isinstance(a, ir.Seq):
+        return replace(a, first=_origin(a.first, name), second=_origin(a.second, name))
+    if isinstance(a, ir.Loop):
+        return replace(a, body=_origin(a.body, name))
+    return a
 
 
 def elaborate(entry: ir.Entry, file: str = "<string>", source: str = "",

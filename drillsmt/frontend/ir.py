@@ -211,6 +211,9 @@ class Choice:
     left: "Program"
     right: "Program"
     pos: Optional[Pos] = _pos()
+    # the HP definition this choice was written in, for branch names; not
+    # part of the meaning (ignored by equality)
+    origin: str = field(default="", compare=False, repr=False)
 
 
 @dataclass(frozen=True)

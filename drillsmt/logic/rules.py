@@ -70,7 +70,10 @@ def _short(node, width: int = 32) -> str:
         node = node.first
     if isinstance(node, ir.ODE):
         # event-triggered models tell their ODEs apart by the domain
-        s = "ode" + (f" & {printer.formula(node.domain)}" if node.domain is not None else "")
+        parts = conjuncts(node.domain) if node.domain is not None else []
+        # the event condition usually stands last in the domain
+        s = "ode" + ("" if not parts else " & " + ("... & " if len(parts) > 1 else "")
+                     + printer.formula(parts[-1]))
         width += 12
     else:
         s = printer.program(node).rstrip(";")
@@ -181,8 +184,9 @@ class ObligationGenerator:
                 node = node.right
             alts.append(node)
             out = []
+            name = f"{a.origin} choice" if a.origin else "choice"
             for i, alt in enumerate(alts, 1):
-                out += self.execute((alt,) + rest, post, st.at(f"choice {i} ({_short(alt)})"))
+                out += self.execute((alt,) + rest, post, st.at(f"{name} {i} ({_short(alt)})"))
             return out
         if isinstance(a, ir.Loop):
             return self.loop(a, rest, post, st)
