@@ -7,8 +7,8 @@ and whether it uses quantifiers or uninterpreted symbols. Nothing here
 calls a solver, so the same text serves Z3's parser now and SMT-LIB export
 for other solvers later.
 
-Names: program symbols are written as they are (quoted with |...| when not a
-simple SMT-LIB symbol). Quantified variables are renamed ``x!bN`` inside
+Names: every symbol ``x`` is written ``$x`` (see ``symbol``). Quantified
+variables are renamed ``$x!bN`` inside
 their quantifier, so a divisor under a quantifier can be checked with its
 bound variable free (for all of its values), without clashing with a free
 symbol of the same name.
@@ -33,7 +33,11 @@ class NotFirstOrder(Exception):
 
 
 def symbol(name: str) -> str:
-    return name if _SIMPLE.match(name) else "|" + name.replace("|", "_") + "|"
+    """The SMT-LIB symbol of a .kyx name. Every name gets a ``$`` in front:
+    .kyx identifiers never contain one, and Z3 knows built-ins such as
+    ``exp`` or ``pi`` that a user's symbol must not turn into."""
+    s = "$" + name
+    return s if _SIMPLE.match(s) else "|" + s.replace("|", "_") + "|"
 
 
 def number(v: Fraction) -> str:
@@ -73,7 +77,7 @@ class Writer:
 
     def fresh_bound(self, x: str) -> str:
         self._nbound += 1
-        return f"{x}!b{self._nbound}"
+        return symbol(f"{x}!b{self._nbound}")
 
 
 class _One:

@@ -192,7 +192,8 @@ def _model_values(m: z3.ModelRef, texts) -> Tuple[Tuple[str, "Value"], ...]:
         names |= t.consts
     out = []
     for name in sorted(names):
-        out.append((name, _value(m.eval(z3.Real(name), model_completion=True))))
+        out.append((name, _value(m.eval(z3.Real(smtlib.symbol(name).strip("|")),
+                                        model_completion=True))))
     return tuple(out)
 
 

@@ -1,0 +1,92 @@
+"""The translation to SMT-LIB and the Z3 back end."""
+
+from __future__ import annotations
+
+import z3
+
+from conftest import ENCODINGS
+from drillsmt.backends import smtlib, z3backend
+from drillsmt.frontend.elaborate import elaborate
+from drillsmt.frontend.parser import parse_archive, parse_formula
+from drillsmt.logic.obligations import flatten
+from drillsmt.logic.rules import generate
+
+
+def valid(hyps, goal):
+    return z3backend.check_valid([parse_formula(h) for h in hyps], parse_formula(goal)).status
+
+
+def test_basic_answers():
+    assert valid(["x >= 1"], "x^2 >= 1") == "valid"
+    assert valid(["x >= -1"], "x^2 >= 1") == "invalid"
+    assert valid([], "x^2 >= 0") == "valid"
+    assert valid([], "x*x*x >= 0") == "invalid"
+
+
+def test_numbers_and_powers():
+    assert valid([], "0.5 + 1/4 = 0.75") == "valid"
+    assert valid(["x != 0"], "x^-2 > 0") == "valid"
+    assert valid([], "x^-2 > 0") == "invalid"          # x = 0: divisor
+    assert valid([], "x^0 = 1") == "valid"
+
+
+def test_divisors_are_side_conditions():
+    r = z3backend.check_valid([], parse_formula("x/x = 1"))
+    assert r.status == "invalid" and "divisor x" in r.reason and r.approximate
+    assert valid(["x > 0"], "x/x = 1") == "valid"
+
+
+def test_divisor_under_a_quantifier_ranges_over_all_values():
+    # a free y > 0 must not make the bound y's division safe
+    assert valid(["y > 0"], "\\forall y (y*(1/y) = 1 | true)") == "invalid"
+    assert valid(["y > 0"], "\\forall z (z > 0 -> z*(1/z) = 1)") == "invalid"
+    assert valid([], "\\forall z (z^2 + 1 > 0)") == "valid"
+
+
+def test_quantifier_does_not_capture_a_free_symbol():
+    # the free x is 1; the bound x ranges freely
+    assert valid(["x = 1"], "\\exists x (x = 2) & x = 1") == "valid"
+    assert valid(["x = 1"], "\\forall x (x = 1)") == "invalid"
+
+
+def test_abs_min_max_are_interpreted():
+    assert valid([], "abs(x) >= 0") == "valid"
+    assert valid([], "min(x, y) <= max(x, y)") == "valid"
+    assert valid([], "abs(x) = x") == "invalid"
+
+
+def test_transcendentals_are_uninterpreted_and_models_approximate():
+    r = z3backend.check_valid([], parse_formula("exp(x) > 0"))
+    assert r.status == "invalid" and r.approximate     # not valid for every function
+    assert valid([], "exp(x) = exp(x)") == "valid"
+
+
+def test_model_values_are_exact():
+    r = z3backend.check_valid([parse_formula("3*x = 1")], parse_formula("x != x"))
+    assert r.status == "invalid"
+    [(name, v)] = r.model
+    assert name == "x" and v.exact == "1/3" and v.rational == z3.Q(1, 3).as_fraction()
+
+
+def test_smtlib_query_text_agrees_with_the_back_end():
+    """The standalone SMT-LIB form of each obligation, parsed by Z3's own
+    SMT-LIB front end, gets the same answer as the back end."""
+    checked = 0
+    for path in sorted(ENCODINGS.glob("*.kyx"))[:3]:
+        text = path.read_text()
+        a = parse_archive(text, str(path))
+        m = elaborate(a.entries[0], str(path), text)
+        w = smtlib.Writer()
+        for ob in flatten(generate(m))[:40]:
+            if ob.goal is None:
+                continue
+            hs = [w.formula(h) for h in ob.hypotheses]
+            g = w.formula(ob.goal)
+            query, _ = smtlib.validity_query(hs, g)
+            s = z3.SolverFor("QF_NRA")
+            s.from_string(query)
+            r = s.check()
+            answer = "valid" if r == z3.unsat else "invalid" if r == z3.sat else "unknown"
+            assert answer == z3backend.check_valid(ob.hypotheses, ob.goal).status, ob.id
+            checked += 1
+    assert checked > 50
