@@ -72,8 +72,14 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
     t0 = time.perf_counter()
     try:
         model = elaborate(entry, file, text, archive.shared_definitions)
+    except Unsupported as e:
+        return EntryResult(file, entry.name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
+                           f"unsupported: {e.construct}")
     except DrillsmtError as e:
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0, str(e))
+    except Exception as e:  # a bug in drillsmt: say so, never "proved"
+        return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
+                           f"internal error (please report): {type(e).__name__}: {e}")
     try:
         goals = generate(model)
     except Unsupported as e:

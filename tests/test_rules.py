@@ -251,3 +251,36 @@ def test_parallel_workers_give_the_same_verdicts():
                                [(o["id"], o["rule"], o["branch"], o["status"], o["taken"])
                                 for o in r["obligations"]]) for r in doc["results"]]
     assert run("1") == run("2")
+
+
+# ------------------------------------------- regressions from review
+def test_identifiers_cannot_meet_internal_symbols():
+    # '__t' once stood for the integration variable, '__app_k' for applications
+    assert check("Real x; Real __t;", "__t = -1 & x = 0 -> [{x' = __t}]x >= 0") == "refuted"
+    assert check("Real x; Real __t;", "__t = -1 & x = 0 -> [{x' = __t}]x <= 0") == "proved"
+    assert check("Real x; Real __app_1;", "x = 0 & __app_1 = 0 -> [{x' = __app_1}]x <= 0") \
+        == "proved"
+
+
+def test_sympy_cancellation_does_not_hide_divisors():
+    # sympy turns x/x and c/c into 1; the divisors must still be non-zero
+    assert check("Real x;", "x > 0 -> [{x' = -1 - x^2}] x/x = 1") in NOT_PROVED
+    assert check("Real x; Real t; Real c;",
+                 "x = 0 & t = 0 & c = 0 -> [{x' = c/c, t' = 1}] x = t") in NOT_PROVED
+    # a run through an undefined right-hand side is no counterexample
+    assert check("Real x; Real y;", "x = 0 & y = 0 -> [{x' = y/y}] x <= 0") != "refuted"
+    assert check("Real x; Real c;", "x = 0 & c = 2 -> [{x' = c/c}] x >= 0") == "proved"
+
+
+def test_undefined_right_hand_sides_do_not_crash():
+    assert check("Real x;", "x = 0 -> [{x' = 1/0}] x >= 0") == "unproved"
+    assert check("Real x;", "x = 0 -> [{x' = 0^(-1)}] x >= 0") == "unproved"
+
+
+def test_definitions_cannot_capture_program_variables():
+    assert check("Real x;", "\\forall x (f() = x)", "Real f() = x;") == "error"
+    assert check("Real x;", "x = 1 -> p(x)", "Bool p(Real y) <-> y > 0;") == "proved"
+
+
+def test_builtin_names_cannot_be_redeclared():
+    assert check("Real x;", "abs(-1) = 1", "Real abs(Real x);") == "error"

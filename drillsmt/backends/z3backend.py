@@ -50,7 +50,10 @@ VERSION = z3.get_version_string()
 # usual, valid obligation fastest, but cannot hand back a model, so a
 # satisfiable query comes back "unknown"; only then _MODEL (Z3's
 # qfnra-nlsat with equation solving) runs to decide it and give the model.
-_PROVE = z3.Then("simplify", "purify-arith", "tseitin-cnf", "nlsat")
+# _PROVE gets half the time limit, so that a query it struggles with still
+# gets a chance with _MODEL.
+_PROVE = z3.Then("simplify", "propagate-values", "solve-eqs", "purify-arith", "tseitin-cnf",
+                 "nlsat")
 _MODEL = z3.Then("simplify", "propagate-values", "solve-eqs", "qfnra-nlsat")
 
 
@@ -160,7 +163,7 @@ def solve(q: Query, timeout_s: float) -> SolverResult:
     not_goal = z3.Not(_ast(g.smt, [g]))
     assertions.append(z3.Or(not_goal, *zeros) if zeros else not_goal)
     plain = not (quantified or uninterpreted)
-    s = _solver(quantified, uninterpreted, timeout_s, _PROVE)
+    s = _solver(quantified, uninterpreted, timeout_s / 2 if plain else timeout_s, _PROVE)
     s.add(*assertions)
     r = s.check()
     if r == z3.unknown and plain:

@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Dict, FrozenSet, Optional, Tuple
 
-from ..errors import KyxSemanticError
+from ..errors import KyxSemanticError, Unsupported
 from . import ir
-from .walk import free_symbols, substitute
+from .walk import free_symbols, has_modality, substitute
 
 # Interpreted functions of KeYmaera X's kyx.math library (import or not).
 BUILTINS = {"abs": 1, "min": 2, "max": 2, "exp": 1, "sin": 1, "cos": 1, "tan": 1}
@@ -60,6 +60,20 @@ class _Elaborator:
         for v in entry.program_variables:
             self._declare(v.name, v)
             self.state[v.name] = v
+        for d in tuple(shared) + tuple(entry.definitions):
+            if isinstance(d, (ir.FuncDecl, ir.PredDecl)) and d.name in BUILTINS:
+                raise self.err(d, "a name that is not a built-in function",
+                               f"'{d.name}' (built into kyx.math)")
+            if isinstance(d, (ir.FuncDecl, ir.PredDecl)) and d.body is not None:
+                # Definitions never change value: their bodies may use their
+                # parameters and other definitions, not program variables
+                # (expanding them would read whatever the variable holds at
+                # the place of use, and could be captured there).
+                params = {p.name for p in d.params or ()}
+                for x in sorted(free_symbols(d.body) - params):
+                    if x in self.state:
+                        raise self.err(d, f"only parameters and constants in the body of "
+                                          f"'{d.name}'", f"program variable '{x}'")
 
     # ------------------------------------------------------------ errors
     def err(self, node, expected: str, found: str) -> KyxSemanticError:
@@ -151,6 +165,9 @@ class _Elaborator:
                 return replace(f, args=args)
             if f.name in stack:
                 raise self.err(f, "a non-recursive definition", f"'{f.name}' used in itself")
+            if d.params and has_modality(d.body):
+                raise Unsupported(f"predicate '{f.name}' with a modality in its definition, "
+                                  f"used with arguments")
             body = self.formula(d.body, frozenset(p.name for p in d.params or ()), stack + (f.name,))
             return substitute(body, {p.name: a for p, a in zip(d.params or (), args)})
         if isinstance(f, ir.Not):

@@ -14,6 +14,7 @@ from typing import Dict
 import sympy
 
 from ..frontend import ir
+from ..frontend.walk import conj
 
 
 class NotDifferentiable(Exception):
@@ -47,28 +48,33 @@ def to_sympy(t: ir.Term, evolving: frozenset = frozenset()):
         from ..frontend.walk import term_symbols
         if any(term_symbols(a) & evolving for a in t.args):
             raise NotDifferentiable(f"function '{t.name}' of an evolving variable")
-        # a function of constants is a constant: a fresh symbol stands for it
-        return sympy.Symbol("__app_" + _key(t), real=True)
+        # a function of constants is a constant: a symbol stands for it, named
+        # with '#', which no .kyx identifier contains
+        return sympy.Symbol("app#" + _key(t), real=True)
     raise NotDifferentiable(f"cannot differentiate {type(t).__name__}")
 
 
-_APPS: Dict[str, ir.Term] = {}
+_APPS: Dict[str, ir.Term] = {}       # "app#k" -> the application it stands for
+_KEYS: Dict[ir.Term, str] = {}
 
 
 def _key(t: ir.FuncApp) -> str:
-    from ..frontend.printer import term as show
-    k = str(abs(hash(show(t))))
-    _APPS[k] = t
+    k = _KEYS.get(t)
+    if k is None:
+        k = _KEYS[t] = str(len(_KEYS) + 1)
+        _APPS[k] = t
     return k
 
 
 def from_sympy(e) -> ir.Term:
+    if not e.is_finite and e.is_number:      # zoo, oo, nan: a division by zero
+        raise NotDifferentiable(f"the expression is undefined ({e})")
     if e.is_Rational:
         return ir.Number(Fraction(int(e.p), int(e.q)))
     if e.is_Symbol:
         name = e.name
-        if name.startswith("__app_"):
-            return _APPS[name[len("__app_"):]]
+        if name.startswith("app#"):
+            return _APPS[name[len("app#"):]]
         return ir.Var(name)
     if e.is_Add:
         terms = [from_sympy(a) for a in sympy.Add.make_args(e)]
@@ -114,6 +120,30 @@ def lie_derivative(t: ir.Term, field: Dict[str, ir.Term]) -> ir.Term:
     return from_sympy(sympy.expand(total) if total.is_polynomial() else sympy.together(total))
 
 
+def divisors(node) -> list:
+    """The divisors of the divisions (and negative powers) in a term or
+    first-order formula, in order, without repeats or non-zero literals."""
+    out: list = []
+
+    def visit(n):
+        if isinstance(n, ir.BinOp):
+            d = None
+            if n.op == "/":
+                d = n.right
+            elif n.op == "^" and isinstance(n.right, ir.Neg):
+                d = n.left
+            if d is not None and not (isinstance(d, ir.Number) and d.value != 0) \
+                    and d not in out:
+                out.append(d)
+        for k in getattr(n, "__dataclass_fields__", {}):
+            v = getattr(n, k)
+            for c in (v if isinstance(v, tuple) else (v,)):
+                if hasattr(c, "__dataclass_fields__"):
+                    visit(c)
+    visit(node)
+    return out
+
+
 _FLIP = {"<": ">=", "<=": ">", ">": "<=", ">=": "<", "=": "!=", "!=": "="}
 
 
@@ -134,7 +164,10 @@ def di_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset) 
         lhs = lie_derivative(f.left, field)
         rhs = lie_derivative(f.right, field)
         op = {"=": "=", "!=": "=", ">=": ">=", ">": ">=", "<=": "<=", "<": "<="}[f.op]
-        return ir.Cmp(op, lhs, rhs)
+        # sympy cancels x/x to 1: keep the formula's divisors as conditions,
+        # so that nothing is proved through a division by zero
+        return conj([ir.Cmp(op, lhs, rhs)] + [ir.Cmp("!=", d, ir.Number(Fraction(0)))
+                                               for d in divisors(f)])
     if isinstance(f, (ir.And, ir.Or)):
         return ir.And(di_condition(f.left, field, evolving), di_condition(f.right, field, evolving))
     if isinstance(f, ir.Imply):

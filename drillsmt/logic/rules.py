@@ -32,7 +32,7 @@ from ..frontend import ir, printer
 from ..frontend.elaborate import Model
 from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
                              has_modality, resolve_old, substitute, term_symbols)
-from .lie import NotDifferentiable, di_condition, from_sympy, to_sympy
+from .lie import NotDifferentiable, di_condition, divisors, from_sympy, to_sympy
 from .obligations import AnyOf, FlowCheck, Goal, Obligation
 
 
@@ -251,13 +251,24 @@ class ObligationGenerator:
         st = replace(st, path_len=len(st.facts))
         last = not rest and not has_modality(post[0])
 
+        # The right-hand side must be defined wherever the ODE may run: its
+        # divisors non-zero throughout the domain (sympy's solutions and
+        # derivatives would cancel c/c to 1 and hide them).
+        rhs_divisors = [d for _, rhs in a.eqs for d in divisors(rhs)]
+        defined = []
+        if rhs_divisors:
+            goal = conj([ir.Cmp("!=", substitute(d, env_f), ir.Number(Fraction(0)))
+                         for d in rhs_divisors])
+            defined = [self.obligation(st.fact(dom_f).at("ode: defined"), "ode defined", goal,
+                                       exact=False)]
+
         if not a.invariants:
             solution = self._solution(a)
             if solution is not None:
                 dur, r = self.fresh("t"), self.fresh("r")
                 sol = {x: substitute(t, {**env, _DURATION: ir.Var(dur)})
                        for x, t in solution.items()}
-                return self.solved(sol, dur, r, dom, rest, post, st)
+                return defined + self.solved(sol, dur, r, dom, rhs_divisors, rest, post, st)
 
         # Derivatives are taken once per ODE in the variables' own names and
         # then instantiated: a Lie derivative commutes with substituting
@@ -266,7 +277,7 @@ class ObligationGenerator:
         ghosts = {_old_name(x): env.get(x, ir.Var(x)) for x in free_symbols(a)}
         at_start = {**env, **ghosts}
         along = {**env_f, **ghosts}
-        goals, cuts = [], []
+        goals, cuts = list(defined), []
         for i, c in enumerate(a.invariants, 1):
             c0 = _placeholders(c)
             label = f"ode: cut {i} ({_clip(printer.formula(c), 28)})"
@@ -277,6 +288,7 @@ class ObligationGenerator:
         if not last:
             return goals + self.execute(rest, post, after.at("ode: dW"))
         parts = conjuncts(post[0])
+        _plain(post[0], "a postcondition")
         for k, g in enumerate(parts, 1):
             tag = f" [{k}/{len(parts)}]" if len(parts) > 1 else ""
             dw = (("dW", (self.obligation(after.at(f"ode: dW{tag}"), "dW",
@@ -312,16 +324,25 @@ class ObligationGenerator:
         if a not in self._solutions:
             field = {x: rhs for x, rhs in a.eqs}
             sol = solve_polynomial(field, {x: ir.Var(x) for x in field}, {x: x for x in field})
-            self._solutions[a] = None if sol is None else {
-                x: from_sympy(sympy.expand(e.subs(_T, sympy.Symbol(_DURATION, real=True))))
-                for x, e in sol.items()}
+            try:
+                self._solutions[a] = None if sol is None else {
+                    x: from_sympy(sympy.expand(e.subs(_T, sympy.Symbol(_DURATION, real=True))))
+                    for x, e in sol.items()}
+            except NotDifferentiable:       # e.g. a right-hand side 1/0
+                self._solutions[a] = None
         return self._solutions[a]
 
-    def solved(self, sol_s, dur: str, r: str, dom, rest, post: Post, st: State) -> list:
+    def solved(self, sol_s, dur: str, r: str, dom, rhs_divisors, rest, post: Post,
+               st: State) -> list:
         sol_r = {x: substitute(t, {dur: ir.Var(r)}) for x, t in sol_s.items()}
         after = st.assign(sol_s).fact(ir.Cmp(">=", ir.Var(dur), ir.Number(Fraction(0))))
         after = after.fact(substitute(dom, after.env))
-        check = FlowCheck(dur, r, substitute(dom, st.assign(sol_r).env))
+        # a real run stays in the domain, with a defined right-hand side, at all times
+        at_r = st.assign(sol_r).env
+        along = conj([substitute(dom, at_r)] + [ir.Cmp("!=", substitute(d, at_r),
+                                                       ir.Number(Fraction(0)))
+                                                for d in rhs_divisors])
+        check = FlowCheck(dur, r, along)
         after = replace(after, flow_checks=after.flow_checks + (check,)).at("ode: solve")
         return self.execute(rest, (post[0], "solve") if not rest else post, after)
 
@@ -350,7 +371,7 @@ def _clip(s: str, width: int = 40) -> str:
     return s if len(s) <= width else s[: width - 3] + "..."
 
 
-_T = sympy.Symbol("__t", real=True)
+_T = sympy.Symbol("t#", real=True)    # "#": never a .kyx identifier
 
 
 def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
