@@ -159,7 +159,8 @@ def solve_all(obligations: List[Obligation], timeout: float, session) -> List[Ob
         answers = [z3backend.solve(q, timeout) for _, q in work]
     for (i, _), r in zip(work, answers):
         ob = obligations[i]
-        out[i] = ObligationResult(ob, r.status, r.seconds, r.reason, r.model, solver=r.solver)
+        out[i] = ObligationResult(ob, r.status, r.seconds, r.reason, r.model, solver=r.solver,
+                                  approximate=r.approximate)
     return out
 
 
@@ -296,6 +297,8 @@ def confirm(r: ObligationResult) -> Tuple[bool, str]:
     ob = r.obligation
     if r.reason:
         return False, r.reason
+    if r.approximate:
+        return False, "the model uses uninterpreted stand-ins or a division by zero"
     if not ob.exact:
         return False, "the path uses an invariant, cut or weakening: the model may be no real run"
     if ob.goal is None:
@@ -323,4 +326,5 @@ def confirm(r: ObligationResult) -> Tuple[bool, str]:
         res = z3backend.check_valid(bounds, dom, 10.0)
         if res.status != "valid":
             return False, "the ODE leaves its domain before the end of the run"
-    return True, "initial state and run checked in exact rational arithmetic"
+    return True, ("initial state and run checked exactly: rational arithmetic for the states, "
+                  "and Z3 for the domain over the whole flow")

@@ -53,6 +53,7 @@ class ObligationResult:
     option: str = ""                  # which alternative this obligation belonged to
     used: bool = True                 # False: an alternative that was tried and not taken
     solver: str = ""
+    approximate: bool = False         # the model is no counterexample (stand-ins, x/0)
 
 
 @dataclass(frozen=True)

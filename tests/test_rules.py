@@ -284,3 +284,13 @@ def test_definitions_cannot_capture_program_variables():
 
 def test_builtin_names_cannot_be_redeclared():
     assert check("Real x;", "abs(-1) = 1", "Real abs(Real x);") == "error"
+
+
+def test_quantifier_cannot_bind_a_constant_of_definitions():
+    # expanding k = c + 1 under \forall c would capture the constant c
+    assert check("Real x;", "\\forall c (k = c + 1)", "Real c; Real k = c + 1;") == "error"
+    assert check("Real x;", "\\forall c [a;]x = c", "Real c; HP a ::= { x := c; };") == "error"
+
+
+def test_loop_of_an_ode():
+    assert check("Real x;", "x >= 0 -> [{x' = 1}*@invariant(x >= 0)]x >= 0") == "proved"

@@ -176,6 +176,12 @@ class _Elaborator:
             return replace(f, left=self.formula(f.left, bound, stack),
                            right=self.formula(f.right, bound, stack))
         if isinstance(f, (ir.Forall, ir.Exists)):
+            for x in f.vars:
+                if x in self.funcs or x in self.preds or x in self.progs:
+                    # definition bodies mention the constant: binding its name
+                    # here would capture them when they are expanded below
+                    raise self.err(f, "a quantified variable that is not a constant of "
+                                      "Definitions", f"'{x}'")
             return replace(f, body=self.formula(f.body, bound | set(f.vars), stack))
         if isinstance(f, (ir.Box, ir.Diamond)):
             return replace(f, program=self.program(f.program, bound, stack),

@@ -499,6 +499,8 @@ class Parser:
         if self.accept("{"):
             if self.tok.kind == "ident" and self.peek().text == "'" and self.peek(2).text == "=":
                 prog = self.ode(p)
+                if self.accept("*"):            # {x' = f}* : a loop of an ODE
+                    prog = ir.Loop(prog, self.annotations(), p)
             else:
                 body = self.program()
                 self.expect("}")
