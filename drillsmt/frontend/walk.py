@@ -118,16 +118,21 @@ def has_modality(f: ir.Formula) -> bool:
 
 def map_term(t: ir.Term, leaf: Callable[[ir.Term], ir.Term | None]) -> ir.Term:
     """Rebuild a term bottom-up; ``leaf(node)`` may replace any node
-    (return None to keep it and descend)."""
+    (return None to keep it and descend). Subterms that do not change are
+    returned as the same objects, so unchanged formulas keep their identity
+    (the back end's translation memo is keyed by it)."""
     r = leaf(t)
     if r is not None:
         return r
     if isinstance(t, (ir.Neg, ir.Old, ir.Differential)):
-        return replace(t, arg=map_term(t.arg, leaf))
+        a = map_term(t.arg, leaf)
+        return t if a is t.arg else type(t)(a, t.pos)
     if isinstance(t, ir.BinOp):
-        return replace(t, left=map_term(t.left, leaf), right=map_term(t.right, leaf))
+        a, b = map_term(t.left, leaf), map_term(t.right, leaf)
+        return t if a is t.left and b is t.right else ir.BinOp(t.op, a, b, t.pos)
     if isinstance(t, ir.FuncApp):
-        return replace(t, args=tuple(map_term(a, leaf) for a in t.args))
+        args = tuple(map_term(a, leaf) for a in t.args)
+        return t if all(x is y for x, y in zip(args, t.args)) else ir.FuncApp(t.name, args, t.pos)
     return t
 
 
@@ -158,14 +163,17 @@ def substitute(f, mapping: Dict[str, ir.Term]):
         return map_term(f, leaf)
     if isinstance(f, (ir.TrueF, ir.FalseF)):
         return f
-    if isinstance(f, ir.Cmp):
-        return replace(f, left=substitute(f.left, mapping), right=substitute(f.right, mapping))
+    if isinstance(f, (ir.Cmp, ir.And, ir.Or, ir.Imply, ir.Equiv)):
+        a, b = substitute(f.left, mapping), substitute(f.right, mapping)
+        if a is f.left and b is f.right:
+            return f
+        return ir.Cmp(f.op, a, b, f.pos) if isinstance(f, ir.Cmp) else type(f)(a, b, f.pos)
     if isinstance(f, ir.PredApp):
-        return replace(f, args=tuple(substitute(a, mapping) for a in f.args))
+        args = tuple(substitute(a, mapping) for a in f.args)
+        return f if all(x is y for x, y in zip(args, f.args)) else ir.PredApp(f.name, args, f.pos)
     if isinstance(f, ir.Not):
-        return replace(f, arg=substitute(f.arg, mapping))
-    if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
-        return replace(f, left=substitute(f.left, mapping), right=substitute(f.right, mapping))
+        a = substitute(f.arg, mapping)
+        return f if a is f.arg else ir.Not(a, f.pos)
     if isinstance(f, (ir.Forall, ir.Exists)):
         inner = {k: v for k, v in mapping.items() if k not in f.vars}
         incoming: Set[str] = set()

@@ -80,26 +80,38 @@ def _short(node, width: int = 32) -> str:
     return s if len(s) <= width else s[: width - 3] + "..."
 
 
-def _check_no(node, cls, what: str):
-    """Refuse ``old()`` / ``x'`` where the rules give them no meaning."""
-    def visit(n):
-        if isinstance(n, cls):
-            raise Unsupported(what)
-        for k in getattr(n, "__dataclass_fields__", {}):
-            v = getattr(n, k)
-            for c in (v if isinstance(v, tuple) else (v,)):
-                if isinstance(c, tuple):
-                    for cc in c:
-                        if hasattr(cc, "__dataclass_fields__"):
-                            visit(cc)
-                elif hasattr(c, "__dataclass_fields__"):
-                    visit(c)
-    visit(node)
+def _find(node, classes):
+    """The first node of one of ``classes`` inside ``node``, or None."""
+    if isinstance(node, classes):
+        return node
+    for k in getattr(node, "__dataclass_fields__", {}):
+        v = getattr(node, k)
+        for c in (v if isinstance(v, tuple) else (v,)):
+            for cc in (c if isinstance(c, tuple) else (c,)):
+                if hasattr(cc, "__dataclass_fields__"):
+                    hit = _find(cc, classes)
+                    if hit is not None:
+                        return hit
+    return None
+
+
+_PLAIN_OK: Dict[int, object] = {}     # id -> node already found free of old() and x'
 
 
 def _plain(node, where: str):
-    _check_no(node, ir.Old, f"old() outside an ODE annotation (in {where})")
-    _check_no(node, ir.Differential, f"differential symbol outside an ODE (in {where})")
+    """Refuse ``old()`` / ``x'`` where the rules give them no meaning. The
+    same formula objects come back on every path, so a node found clean is
+    remembered (by identity, holding a reference so the id stays valid)."""
+    if _PLAIN_OK.get(id(node)) is node:
+        return
+    hit = _find(node, (ir.Old, ir.Differential))
+    if isinstance(hit, ir.Old):
+        raise Unsupported(f"old() outside an ODE annotation (in {where})")
+    if hit is not None:
+        raise Unsupported(f"differential symbol outside an ODE (in {where})")
+    if len(_PLAIN_OK) > 100_000:
+        _PLAIN_OK.clear()
+    _PLAIN_OK[id(node)] = node
 
 
 class ObligationGenerator:
@@ -110,6 +122,7 @@ class ObligationGenerator:
         self.assumptions: list = []     # top-level antecedents, as written: the precondition
         self._conditions: dict = {}     # (ODE, formula) -> dI condition, in the ODE's own names
         self._solutions: dict = {}      # ODE -> polynomial solution or None
+        self._placeheld: dict = {}      # cut -> the cut with old() as placeholders
 
     # ------------------------------------------------------------ helpers
     def fresh(self, base: str) -> str:
@@ -279,7 +292,10 @@ class ObligationGenerator:
         along = {**env_f, **ghosts}
         goals, cuts = list(defined), []
         for i, c in enumerate(a.invariants, 1):
-            c0 = _placeholders(c)
+            hit = self._placeheld.get(id(c))
+            if hit is None:
+                hit = self._placeheld[id(c)] = (c, _placeholders(c))
+            c0 = hit[1]
             label = f"ode: cut {i} ({_clip(printer.formula(c), 28)})"
             goals += self.di(st.at(label), a, c0, at_start, along, dom_f, tuple(cuts))
             cuts.append(substitute(c0, along))
@@ -304,15 +320,15 @@ class ObligationGenerator:
         """dI for ``f`` (in the ODE's own variable names, old() as
         placeholders): f holds at the start; its condition holds along."""
         init = self.obligation(st, "dI init", substitute(f, at_start), exact=False)
-        key = (a, f)
-        cond = self._conditions.get(key)
+        key = (id(a), id(f))                # identity: a deep hash costs more than it saves
+        cond = self._conditions.get(key, (None, None, None))[2]
         if cond is None:
             field = {x: rhs for x, rhs in a.eqs}
             try:
                 cond = di_condition(f, field, frozenset(field))
             except NotDifferentiable as e:
                 cond = f"dI not applicable: {e}"
-            self._conditions[key] = cond
+            self._conditions[key] = (a, f, cond)      # keep a and f alive: ids stay valid
         if isinstance(cond, str):
             return [init, self.obligation(st, "dI", None, failure=cond)]
         hs = st.fact(dom, *cuts)
@@ -321,16 +337,18 @@ class ObligationGenerator:
     def _solution(self, a: ir.ODE):
         """The ODE's polynomial solution in its own names (x for the initial
         value, ``_DURATION`` for the time), cached per ODE; None if it has none."""
-        if a not in self._solutions:
+        key = id(a)
+        if key not in self._solutions:
             field = {x: rhs for x, rhs in a.eqs}
             sol = solve_polynomial(field, {x: ir.Var(x) for x in field}, {x: x for x in field})
             try:
-                self._solutions[a] = None if sol is None else {
+                solution = None if sol is None else {
                     x: from_sympy(sympy.expand(e.subs(_T, sympy.Symbol(_DURATION, real=True))))
                     for x, e in sol.items()}
             except NotDifferentiable:       # e.g. a right-hand side 1/0
-                self._solutions[a] = None
-        return self._solutions[a]
+                solution = None
+            self._solutions[key] = (a, solution)
+        return self._solutions[key][1]
 
     def solved(self, sol_s, dur: str, r: str, dom, rhs_divisors, rest, post: Post,
                st: State) -> list:
