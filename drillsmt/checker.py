@@ -24,7 +24,7 @@ from .frontend.elaborate import elaborate
 from .frontend.parser import parse_archive
 from .frontend.walk import substitute
 from .logic import evaluate
-from .logic.obligations import AnyOf, Obligation, flatten
+from .logic.obligations import Obligation, flatten
 from .logic.rules import generate
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
 

@@ -14,7 +14,7 @@ import sys
 import time
 
 from . import checker, report
-from .verdict import EXIT_ERROR, Verdict, exit_code
+from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
 

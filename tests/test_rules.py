@@ -8,8 +8,6 @@ be ``refuted``.
 
 from __future__ import annotations
 
-import pytest
-
 from conftest import problem, verdict_of
 
 NOT_PROVED = {"refuted", "unproved", "unknown", "unsupported"}

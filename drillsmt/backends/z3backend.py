@@ -13,16 +13,17 @@ C++: building the same terms through the Python API costs more than
 deciding most of these obligations.
 
 Solver choice: obligations without quantifiers or uninterpreted symbols are
-QF_NRA. They run a plain tactic pipeline, simplify -> propagate-values ->
-solve-eqs -> qfnra-nlsat: nlsat is a complete decision procedure for QF_NRA
-(cylindrical algebraic decomposition driven by model search), and the
-preprocessing removes the equalities that tests and assignments leave
-behind. This is the decision procedure SolverFor("QF_NRA") would use, without
-the portfolio set-up it pays on every query (about 2 ms here, more than most
-obligations take). Quantified or uninterpreted queries use the general
-solver. Transcendental built-ins (exp, sin, ...) are uninterpreted: "valid"
-for every function is valid for exp, so "valid" stays sound, but such a
-model is no counterexample (``approximate``).
+QF_NRA, decided by nlsat (complete for QF_NRA: cylindrical algebraic
+decomposition driven by model search) behind cheap preprocessing that
+removes the equalities tests and assignments leave (simplify,
+propagate-values, solve-eqs). Two plain tactic pipelines are used instead of
+SolverFor("QF_NRA"), which pays a portfolio set-up of about 2 ms on every
+query, more than most obligations take: a lean one that proves, and, only
+when it cannot decide (it gives no models), Z3's qfnra-nlsat. Quantified or
+uninterpreted queries use the general solver. Transcendental built-ins
+(exp, sin, ...) are uninterpreted: "valid" for every function is valid for
+exp, so "valid" stays sound, but such a model is no counterexample
+(``approximate``).
 
 Seeds and resource limits are set here, and only here.
 """

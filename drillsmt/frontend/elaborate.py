@@ -13,7 +13,7 @@ It must never decide anything about validity.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Dict, FrozenSet, Optional, Tuple
+from typing import Dict, FrozenSet, Tuple
 
 from ..errors import KyxSemanticError, Unsupported
 from . import ir

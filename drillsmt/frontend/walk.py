@@ -149,7 +149,8 @@ def substitute(f, mapping: Dict[str, ir.Term]):
     """Capture-avoiding substitution of terms for free 0-ary symbols in a
     first-order term or formula. Bound variables of quantifiers that would
     capture a symbol of a substituted term are renamed first. ``old(e)`` is
-    left alone (see ``resolve_old``). Modalities are refused: programs are
+    left alone (the logic replaces it by a placeholder first). Modalities are
+    refused: programs are
     executed symbolically, never substituted into."""
     if not mapping:
         return f
@@ -193,21 +194,6 @@ def substitute(f, mapping: Dict[str, ir.Term]):
         body = substitute(f.body, ren) if ren else f.body
         return replace(f, vars=tuple(names), body=substitute(body, inner))
     raise TypeError(f"substitution into {type(f).__name__} is not defined")
-
-
-def resolve_old(f, initial: Dict[str, ir.Term]):
-    """Replace ``old(x)`` by ``initial[x]`` (the value of x when the ODE
-    started). ``old`` of anything but a variable with a known start value is
-    an error for the caller to report."""
-    def on_term(t):
-        def leaf(n):
-            if isinstance(n, ir.Old):
-                if isinstance(n.arg, ir.Var) and n.arg.name in initial:
-                    return initial[n.arg.name]
-                raise KeyError(n)
-            return None
-        return map_term(t, leaf)
-    return map_formula_terms(f, on_term)
 
 
 def map_formula_terms(f, fn: Callable[[ir.Term], ir.Term]):

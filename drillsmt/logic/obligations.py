@@ -12,7 +12,7 @@ These are frozen data; nothing here talks to a solver.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional, Tuple, Union
 
 from ..frontend import ir

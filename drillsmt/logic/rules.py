@@ -31,9 +31,9 @@ from ..errors import Unsupported
 from ..frontend import ir, printer
 from ..frontend.elaborate import Model
 from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
-                             has_modality, resolve_old, substitute, term_symbols)
+                             has_modality, substitute, term_symbols)
 from .lie import NotDifferentiable, di_condition, divisors, from_sympy, to_sympy
-from .obligations import AnyOf, FlowCheck, Goal, Obligation
+from .obligations import AnyOf, FlowCheck, Obligation
 
 
 @dataclass(frozen=True)
