@@ -17,7 +17,7 @@ from typing import Dict, FrozenSet, Tuple
 
 from ..errors import KyxSemanticError, Unsupported
 from . import ir
-from .walk import free_symbols, has_modality, substitute
+from .walk import free_symbols, has_modality, nodes, substitute
 
 # Interpreted functions of KeYmaera X's kyx.math library (import or not).
 BUILTINS = {"abs": 1, "min": 2, "max": 2, "exp": 1, "sin": 1, "cos": 1, "tan": 1}
@@ -189,15 +189,9 @@ class _Elaborator:
         raise TypeError(f)
 
     def _no_primes(self, f, where: str):
-        def visit(n):
+        for n in nodes(f):
             if isinstance(n, ir.Differential):
                 raise self.err(n, f"no differential symbols in {where}", "a primed term")
-            for k in getattr(n, "__dataclass_fields__", {}):
-                v = getattr(n, k)
-                for c in (v if isinstance(v, tuple) else (v,)):
-                    if hasattr(c, "__dataclass_fields__"):
-                        visit(c)
-        visit(f)
 
     # ---------------------------------------------------------- programs
     def _assignable(self, name: str, node, bound=frozenset()):
@@ -278,23 +272,17 @@ def elaborate(entry: ir.Entry, file: str = "<string>", source: str = "",
                  dict(el.used_funcs), dict(el.used_preds), frozenset(names))
 
 
-def _all_identifiers(node, out=None) -> set:
-    out = set() if out is None else out
-    if isinstance(node, ir.Var):
-        out.add(node.name)
-    for k in getattr(node, "__dataclass_fields__", {}):
-        v = getattr(node, k)
-        if isinstance(v, str) and k in ("var", "name"):
-            out.add(v)
-        for c in (v if isinstance(v, tuple) else (v,)):
-            if isinstance(c, tuple):
-                for cc in c:
-                    if isinstance(cc, str):
-                        out.add(cc)
-                    elif hasattr(cc, "__dataclass_fields__"):
-                        _all_identifiers(cc, out)
-            elif hasattr(c, "__dataclass_fields__"):
-                _all_identifiers(c, out)
-            elif isinstance(c, str) and k == "vars":
-                out.add(c)
+def _all_identifiers(node) -> set:
+    """Every name in a formula: symbols, assigned and evolving variables,
+    quantified variables (fresh names must avoid them all)."""
+    out = set()
+    for n in nodes(node):
+        if isinstance(n, (ir.Var, ir.FuncApp, ir.PredApp, ir.ProgramConst)):
+            out.add(n.name)
+        elif isinstance(n, (ir.Assign, ir.AssignAny)):
+            out.add(n.var)
+        elif isinstance(n, ir.ODE):
+            out.update(x for x, _ in n.eqs)
+        elif isinstance(n, (ir.Forall, ir.Exists)):
+            out.update(n.vars)
     return out

@@ -14,6 +14,28 @@ from typing import Callable, Dict, Iterable, Set
 from . import ir
 
 
+def children(node):
+    """The IR nodes directly inside ``node`` (through tuples such as an
+    ODE's equations), positions excluded."""
+    for k in node.__dataclass_fields__:
+        if k == "pos":
+            continue
+        v = getattr(node, k)
+        for c in (v if isinstance(v, tuple) else (v,)):
+            for cc in (c if isinstance(c, tuple) else (c,)):
+                if hasattr(cc, "__dataclass_fields__"):
+                    yield cc
+
+
+def nodes(node):
+    """Every IR node in ``node``, ``node`` first (pre-order)."""
+    todo = [node]
+    while todo:
+        n = todo.pop()
+        yield n
+        todo.extend(reversed(list(children(n))))
+
+
 def term_symbols(t: ir.Term, out: Set[str] | None = None) -> Set[str]:
     """Names of 0-ary symbols (variables, constants) occurring in a term."""
     out = set() if out is None else out

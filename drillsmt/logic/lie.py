@@ -14,7 +14,7 @@ from typing import Dict
 import sympy
 
 from ..frontend import ir
-from ..frontend.walk import conj
+from ..frontend.walk import conj, nodes
 
 
 class NotDifferentiable(Exception):
@@ -124,8 +124,7 @@ def divisors(node) -> list:
     """The divisors of the divisions (and negative powers) in a term or
     first-order formula, in order, without repeats or non-zero literals."""
     out: list = []
-
-    def visit(n):
+    for n in nodes(node):
         if isinstance(n, ir.BinOp):
             d = None
             if n.op == "/":
@@ -135,12 +134,6 @@ def divisors(node) -> list:
             if d is not None and not (isinstance(d, ir.Number) and d.value != 0) \
                     and d not in out:
                 out.append(d)
-        for k in getattr(n, "__dataclass_fields__", {}):
-            v = getattr(n, k)
-            for c in (v if isinstance(v, tuple) else (v,)):
-                if hasattr(c, "__dataclass_fields__"):
-                    visit(c)
-    visit(node)
     return out
 
 

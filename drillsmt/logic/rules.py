@@ -31,7 +31,7 @@ from ..errors import Unsupported
 from ..frontend import ir, printer
 from ..frontend.elaborate import Model
 from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
-                             has_modality, substitute, term_symbols)
+                             has_modality, nodes, substitute, term_symbols)
 from .lie import NotDifferentiable, di_condition, divisors, from_sympy, to_sympy
 from .obligations import AnyOf, FlowCheck, Obligation
 
@@ -82,17 +82,7 @@ def _short(node, width: int = 32) -> str:
 
 def _find(node, classes):
     """The first node of one of ``classes`` inside ``node``, or None."""
-    if isinstance(node, classes):
-        return node
-    for k in getattr(node, "__dataclass_fields__", {}):
-        v = getattr(node, k)
-        for c in (v if isinstance(v, tuple) else (v,)):
-            for cc in (c if isinstance(c, tuple) else (c,)):
-                if hasattr(cc, "__dataclass_fields__"):
-                    hit = _find(cc, classes)
-                    if hit is not None:
-                        return hit
-    return None
+    return next((n for n in nodes(node) if isinstance(n, classes)), None)
 
 
 _PLAIN_OK: Dict[int, object] = {}     # id -> node already found free of old() and x'
