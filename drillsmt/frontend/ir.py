@@ -84,6 +84,10 @@ class Differential:
 
 Term = Union[Number, Var, FuncApp, Neg, BinOp, Old, Differential]
 
+# The ring operations of BinOp, for evaluators over any number type
+# (exact rationals, sympy); division and powers need each one's own care.
+RING = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b}
+
 
 # ------------------------------------------------------------- formulas
 @dataclass(frozen=True)

@@ -30,12 +30,8 @@ def term(t: ir.Term, env: Dict[str, Fraction]) -> Fraction:
         return -term(t.arg, env)
     if isinstance(t, ir.BinOp):
         a, b = term(t.left, env), term(t.right, env)
-        if t.op == "+":
-            return a + b
-        if t.op == "-":
-            return a - b
-        if t.op == "*":
-            return a * b
+        if t.op in ir.RING:
+            return ir.RING[t.op](a, b)
         if t.op == "/":
             if b == 0:
                 raise NotExact("division by zero")

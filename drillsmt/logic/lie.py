@@ -30,12 +30,8 @@ def to_sympy(t: ir.Term, evolving: frozenset = frozenset()):
         return -to_sympy(t.arg, evolving)
     if isinstance(t, ir.BinOp):
         a, b = to_sympy(t.left, evolving), to_sympy(t.right, evolving)
-        if t.op == "+":
-            return a + b
-        if t.op == "-":
-            return a - b
-        if t.op == "*":
-            return a * b
+        if t.op in ir.RING:
+            return ir.RING[t.op](a, b)
         if t.op == "/":
             return a / b
         if t.op == "^":
