@@ -292,3 +292,11 @@ def test_quantifier_cannot_bind_a_constant_of_definitions():
 
 def test_loop_of_an_ode():
     assert check("Real x;", "x >= 0 -> [{x' = 1}*@invariant(x >= 0)]x >= 0") == "proved"
+
+
+def test_hypotheses_that_divide_by_zero_prove_nothing():
+    # with y = 0 both sides are Z3's single value of 1/0: contradictory only
+    # through the division by zero
+    assert check("Real x; Real y;", "y = 0 & 1/y > 1/(y*y) -> [x := 1;]false") == "unproved"
+    # justified divisors still work
+    assert check("Real x; Real y;", "y > 0 & 1/y > 2 -> [x := 1;]y < 1/2") == "proved"

@@ -38,6 +38,7 @@ from typing import Optional, Tuple
 import z3
 
 from ..frontend import ir
+from ..frontend.walk import conjuncts
 from . import smtlib
 
 SEED = 0
@@ -97,9 +98,12 @@ class Session:
         return self.writer.formula(f)
 
     def query(self, hypotheses, goal: ir.Formula):
-        """The Query, or a SolverResult "unknown" if it is not first-order."""
+        """The Query, or a SolverResult "unknown" if it is not first-order.
+        Hypotheses are split into their conjuncts, so that the ones without
+        division can be told apart (see ``_assertions``)."""
         try:
-            return Query(tuple(self.writer.formula(h) for h in hypotheses),
+            parts = [c for h in hypotheses for c in conjuncts(h)]
+            return Query(tuple(self.writer.formula(c) for c in parts),
                          self.writer.formula(goal))
         except smtlib.NotFirstOrder as e:
             return SolverResult("unknown", 0.0, f"unsupported: {e}")
@@ -144,25 +148,43 @@ def contradictory(hypotheses, timeout_s: float, session: Session) -> Tuple[bool,
     if isinstance(q, SolverResult) or any(t.quantified or t.uninterpreted for t in q.hypotheses):
         return False, time.perf_counter() - t0
     s = _solver(False, False, timeout_s, _PROVE)
-    s.add(*[_ast(h.smt, [h]) for h in q.hypotheses])
+    s.add(*_assertions(list(q.hypotheses), None)[0])
     return s.check() == z3.unsat, time.perf_counter() - t0
+
+
+def _assertions(hs, goal):
+    """What must be unsatisfiable for ``hs -> goal`` to be valid with every
+    divisor non-zero (``goal`` None: for ``hs`` to be contradictory).
+
+    Z3 gives x/0 one fixed value, so hypotheses that divide by zero can be
+    contradictory for that reason alone (1/y > 1/(y*y) with y = 0), and
+    prove anything. Divisors are therefore justified only by the hypotheses
+    without division (H0), and the rest (H1) count only where every divisor
+    is non-zero:  H0 & ((H1 & !goal) | d1 = 0 | d2 = 0 | ...).
+    Returns (assertions, [(divisor as text, "divisor = 0" AST)])."""
+    texts = hs + ([goal] if goal is not None else [])
+    divisors: dict = {}
+    for t in texts:
+        for shown, smt in t.divisors:
+            divisors.setdefault(smt, shown)
+    zeros = [(shown, _ast(f"(= {smt} 0.0)", texts)) for smt, shown in divisors.items()]
+    plain = [_ast(h.smt, [h]) for h in hs if not h.divisors]
+    dividing = [_ast(h.smt, [h]) for h in hs if h.divisors]
+    if goal is not None:
+        dividing.append(z3.Not(_ast(goal.smt, [goal])))
+    if not zeros:
+        return plain + dividing, []
+    core = z3.And(*dividing) if dividing else z3.BoolVal(True)
+    return plain + [z3.Or(core, *[z for _, z in zeros])], zeros
 
 
 def solve(q: Query, timeout_s: float) -> SolverResult:
     t0 = time.perf_counter()
     hs, g = list(q.hypotheses), q.goal
     texts = hs + [g]
-    divisors: dict = {}
-    for t in texts:
-        for shown, smt in t.divisors:
-            divisors.setdefault(smt, shown)
     quantified = any(t.quantified for t in texts)
     uninterpreted = any(t.uninterpreted for t in texts)
-    zeros = [_ast(f"(= {smt} 0.0)", texts) for smt in divisors]
-    # valid iff hypotheses & (!goal | d1 = 0 | ...) is unsatisfiable
-    assertions = [_ast(h.smt, [h]) for h in hs]
-    not_goal = z3.Not(_ast(g.smt, [g]))
-    assertions.append(z3.Or(not_goal, *zeros) if zeros else not_goal)
+    assertions, zeros = _assertions(hs, g)
     plain = not (quantified or uninterpreted)
     s = _solver(quantified, uninterpreted, timeout_s / 2 if plain else timeout_s, _PROVE)
     s.add(*assertions)
@@ -179,8 +201,7 @@ def solve(q: Query, timeout_s: float) -> SolverResult:
         return SolverResult("valid", time.perf_counter() - t0)
     m = s.model()
     values = _model_values(m, texts)
-    zero = [shown for (smt, shown), eq in zip(divisors.items(), zeros)
-            if z3.is_true(m.eval(eq, model_completion=True))]
+    zero = [shown for shown, eq in zeros if z3.is_true(m.eval(eq, model_completion=True))]
     seconds = time.perf_counter() - t0
     if zero:
         # The countermodel divides by zero: a missing side condition, not a

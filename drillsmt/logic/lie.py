@@ -125,7 +125,8 @@ def divisors(node) -> list:
             d = None
             if n.op == "/":
                 d = n.right
-            elif n.op == "^" and isinstance(n.right, ir.Neg):
+            elif n.op == "^" and (isinstance(n.right, ir.Neg) or
+                                  isinstance(n.right, ir.Number) and n.right.value < 0):
                 d = n.left
             if d is not None and not (isinstance(d, ir.Number) and d.value != 0) \
                     and d not in out:
