@@ -1,0 +1,1 @@
+""".kyx text to the immutable IR: lexer, parser, printer, elaboration, walkers."""
