@@ -1,4 +1,5 @@
-"""Command line: ``python -m drillsmt check all | PATH... [--json] [--timeout S]``.
+"""Command line: ``python -m drillsmt check all | PATH... [--json] [--timeout S] [-j N]``
+and ``python -m drillsmt export PATH... --smt2 DIR``.
 
 Exit codes: 0 every entry proved; 1 some entry refuted or unproved;
 2 usage error, or a file that could not be read; 3 otherwise (unknown or
@@ -53,7 +54,13 @@ def main(argv=None) -> int:
     c.add_argument("-v", "--verbose", action="store_true", help="do not shorten branch names")
     c.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
                    help="solve obligations in N worker processes (default 1; 0: one per core)")
+    x = sub.add_parser("export", help="write each obligation as a standalone SMT-LIB 2 file")
+    x.add_argument("paths", nargs="+", metavar="PATH", help="'all', .kyx files or directories")
+    x.add_argument("--smt2", required=True, metavar="DIR", help="folder to write into")
     args = ap.parse_args(argv)
+    if args.command == "export":
+        from .export import export
+        return export(_paths(args.paths), args.smt2)
     if args.timeout <= 0:
         ap.error("--timeout must be positive")
     if args.jobs < 0:

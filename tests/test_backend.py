@@ -80,7 +80,7 @@ def test_smtlib_query_text_agrees_with_the_back_end():
         for ob in flatten(generate(m))[:40]:
             if ob.goal is None:
                 continue
-            hs = [w.formula(h) for h in ob.hypotheses]
+            hs = smtlib.conjunct_texts(w, ob.hypotheses)
             g = w.formula(ob.goal)
             query, _ = smtlib.validity_query(hs, g)
             s = z3.SolverFor("QF_NRA")

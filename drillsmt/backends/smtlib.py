@@ -200,15 +200,30 @@ def declarations(texts) -> str:
 
 
 def validity_query(hyps: List[Text], goal: Text) -> Tuple[str, List[Tuple[str, str]]]:
-    """The assertions whose unsatisfiability means: the hypotheses imply the
-    goal and every divisor met is non-zero. Returns (text, divisors)."""
+    """SMT-LIB assertions whose unsatisfiability means: the hypotheses imply
+    the goal, and every divisor met is non-zero given the hypotheses that
+    contain no division (H0):  H0 & ((H1 & !goal) | d1 = 0 | ...).
+    ``hyps`` should be split into conjuncts (see ``conjunct_texts``). The Z3
+    back end builds the same formula from parsed pieces. Returns (text,
+    divisors as (.kyx text, SMT-LIB))."""
     seen: Dict[str, str] = {}
     for t in hyps + [goal]:
         for shown, smt in t.divisors:
             seen.setdefault(smt, shown)
     lines = [declarations(hyps + [goal])]
-    lines += [f"(assert {h.smt})" for h in hyps]
-    zeros = " ".join(f"(= {smt} 0.0)" for smt in seen)
-    lines.append(f"(assert (or (not {goal.smt}) {zeros}))" if zeros
-                 else f"(assert (not {goal.smt}))")
+    lines += [f"(assert {h.smt})" for h in hyps if not h.divisors]
+    dividing = [h.smt for h in hyps if h.divisors] + [f"(not {goal.smt})"]
+    if seen:
+        core = dividing[0] if len(dividing) == 1 else f"(and {' '.join(dividing)})"
+        zeros = " ".join(f"(= {smt} 0.0)" for smt in seen)
+        lines.append(f"(assert (or {core} {zeros}))")
+    else:
+        lines += [f"(assert {d})" for d in dividing]
     return "\n".join(lines), [(shown, smt) for smt, shown in seen.items()]
+
+
+def conjunct_texts(writer: Writer, hypotheses) -> List[Text]:
+    """The hypotheses' conjuncts, written: the unit the division rule of
+    ``validity_query`` sorts into H0 and H1."""
+    from ..frontend.walk import conjuncts
+    return [writer.formula(c) for h in hypotheses for c in conjuncts(h)]

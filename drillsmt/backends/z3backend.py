@@ -38,7 +38,6 @@ from typing import Optional, Tuple
 import z3
 
 from ..frontend import ir
-from ..frontend.walk import conjuncts
 from . import smtlib
 
 SEED = 0
@@ -102,8 +101,7 @@ class Session:
         Hypotheses are split into their conjuncts, so that the ones without
         division can be told apart (see ``_assertions``)."""
         try:
-            parts = [c for h in hypotheses for c in conjuncts(h)]
-            return Query(tuple(self.writer.formula(c) for c in parts),
+            return Query(tuple(smtlib.conjunct_texts(self.writer, hypotheses)),
                          self.writer.formula(goal))
         except smtlib.NotFirstOrder as e:
             return SolverResult("unknown", 0.0, f"unsupported: {e}")
