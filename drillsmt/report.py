@@ -93,8 +93,15 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
         kind = "real counterexample" if c.genuine else "counterexample to the obligation " \
                                                       "(not a confirmed run)"
         lines.append(f"   {kind} for {c.obligation} on {c.branch}: {c.explanation}")
-        groups = [("initial state", [kv for kv in c.state if kv[0] in c.initial]),
-                  ("along the run", [kv for kv in c.state if kv[0] not in c.initial])]
+        if c.genuine:
+            titles = ("initial state", "along the run")
+        else:
+            # the obligation's symbols: as written in the model, and versions
+            # the proof introduced (x_1: a later value of x, e.g. at the start
+            # of a loop step; t_1: the duration of a solved ODE)
+            titles = ("symbols of the model", "versions introduced by the proof")
+        groups = [(titles[0], [kv for kv in c.state if kv[0] in c.initial]),
+                  (titles[1], [kv for kv in c.state if kv[0] not in c.initial])]
         for title, kvs in groups:
             if kvs:
                 lines.append(f"     {title}:")
