@@ -118,7 +118,11 @@ class _Pool:
             return None
         if cls._pool is None:
             import multiprocessing
-            cls._pool = multiprocessing.get_context("fork").Pool(cls.jobs)
+            try:
+                cls._pool = multiprocessing.get_context("fork").Pool(cls.jobs)
+            except (ValueError, OSError):   # no fork on this platform: solve here
+                cls.jobs = 1
+                return None
         return cls._pool
 
     @classmethod
