@@ -300,3 +300,22 @@ def test_hypotheses_that_divide_by_zero_prove_nothing():
     assert check("Real x; Real y;", "y = 0 & 1/y > 1/(y*y) -> [x := 1;]false") == "unproved"
     # justified divisors still work
     assert check("Real x; Real y;", "y > 0 & 1/y > 2 -> [x := 1;]y < 1/2") == "proved"
+
+
+# ------------------------------------------------------------------ dbx
+def test_darboux_inequality_proves_what_plain_di_cannot():
+    # y' = -y: dI needs -y >= 0 (false), dbx takes the cofactor -1
+    assert check("Real y;", "y >= 0 -> [{y' = -y}]y >= 0") == "proved"
+    assert check("Real x; Real y;", "x > 0 -> [{x' = x*y}]x > 0") == "proved"
+    assert check("Real x; Real y;",
+                 "x = 1 & y = 1/8 -> [{x' = x - y^2, y' = y*(x - y^2)}@invariant(y^2 < x)]!(x < 0)") \
+        == "proved"
+
+
+def test_darboux_remainder_sign_and_equalities():
+    # p' = -p - 1 = (-1)*p + (-1): the remainder -1 must make dbx fail
+    assert check("Real x;", "x >= 0 -> [{x' = -x - 1}]x >= 0") in NOT_PROVED
+    assert check("Real x; Real y;", "x > 0 -> [{x' = -x*y - 1}]x > 0") in NOT_PROVED
+    # x' = x leaves x = 1: p = x - 1, p' = x = 1*p + 1, remainder 1 != 0
+    assert check("Real x;", "x = 1 -> [{x' = x}]x = 1") in NOT_PROVED
+    assert check("Real x;", "x = 0 -> [{x' = x}]x = 0") == "proved"

@@ -116,6 +116,60 @@ def lie_derivative(t: ir.Term, field: Dict[str, ir.Term]) -> ir.Term:
     return from_sympy(sympy.expand(total) if total.is_polynomial() else sympy.together(total))
 
 
+def _lie_sympy(e, field: Dict[str, ir.Term], ev: frozenset):
+    total = sympy.Integer(0)
+    for x, f in field.items():
+        dx = sympy.diff(e, sympy.Symbol(x, real=True))
+        if dx != 0:
+            total += dx * to_sympy(f, ev)
+    return total
+
+
+def dbx_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset) -> ir.Formula:
+    """The Darboux (dbx) condition: for ``p >= 0`` (or > 0), ``p' >= g*p``
+    throughout the domain keeps p >= 0, for any cofactor g that is a
+    polynomial in the evolving variables (then (p*exp(-int g))' >= 0); for
+    ``p = 0`` (or != 0), ``p' = g*p``. The cofactor is the quotient of
+    dividing p' by p (sympy.div); its choice affects only completeness, the
+    condition is checked by the solver like any other. With g = 0 this is
+    dI. Raises NotDifferentiable where no atom gets a non-zero cofactor, so
+    that dbx is only tried where it adds something."""
+    from ..frontend.walk import free_symbols
+    useful = []
+    syms = [sympy.Symbol(x, real=True) for x in sorted(evolving)]
+
+    def cond(g: ir.Formula) -> ir.Formula:
+        if isinstance(g, ir.Not) and isinstance(g.arg, ir.Cmp):
+            return cond(ir.Cmp(_FLIP[g.arg.op], g.arg.left, g.arg.right))
+        if isinstance(g, ir.Cmp):
+            if g.op in (">=", ">"):
+                p, rel = ir.BinOp("-", g.left, g.right), ">="
+            elif g.op in ("<=", "<"):
+                p, rel = ir.BinOp("-", g.right, g.left), ">="
+            else:
+                p, rel = ir.BinOp("-", g.left, g.right), "="
+            sp = sympy.expand(to_sympy(p, evolving))
+            dp = sympy.expand(_lie_sympy(sp, field, evolving))
+            if not syms or not (sp.is_polynomial(*syms) and dp.is_polynomial(*syms)):
+                raise NotDifferentiable("dbx needs polynomials in the evolving variables")
+            cofactor = sympy.div(dp, sp, *syms)[0] if sp != 0 else sympy.Integer(0)
+            if cofactor != 0:
+                useful.append(g)
+            rest = from_sympy(sympy.expand(dp - cofactor * sp))
+            return conj([ir.Cmp(rel, rest, ir.Number(Fraction(0)))] +
+                        [ir.Cmp("!=", d, ir.Number(Fraction(0))) for d in divisors(g)])
+        if isinstance(g, (ir.And, ir.Or)):
+            return ir.And(cond(g.left), cond(g.right))
+        if isinstance(g, ir.Imply) and not (free_symbols(g.left) & evolving):
+            return ir.Imply(g.left, cond(g.right))
+        raise NotDifferentiable(f"dbx does not apply to a {type(g).__name__} formula")
+
+    out = cond(f)
+    if not useful:
+        raise NotDifferentiable("no Darboux cofactor: dbx is dI here")
+    return out
+
+
 def divisors(node) -> list:
     """The divisors of the divisions (and negative powers) in a term or
     first-order formula, in order, without repeats or non-zero literals."""

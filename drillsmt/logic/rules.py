@@ -32,7 +32,7 @@ from ..frontend import ir, printer
 from ..frontend.elaborate import Model
 from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
                              has_modality, nodes, substitute, term_symbols)
-from .lie import NotDifferentiable, di_condition, divisors, from_sympy, to_sympy
+from .lie import NotDifferentiable, dbx_condition, di_condition, divisors, from_sympy, to_sympy
 from .obligations import AnyOf, FlowCheck, Obligation
 
 
@@ -311,18 +311,29 @@ class ObligationGenerator:
         placeholders): f holds at the start; its condition holds along."""
         init = self.obligation(st, "dI init", substitute(f, at_start), exact=False)
         key = (id(a), id(f))                # identity: a deep hash costs more than it saves
-        cond = self._conditions.get(key, (None, None, None))[2]
-        if cond is None:
+        hit = self._conditions.get(key)
+        if hit is None:
             field = {x: rhs for x, rhs in a.eqs}
             try:
                 cond = di_condition(f, field, frozenset(field))
             except NotDifferentiable as e:
                 cond = f"dI not applicable: {e}"
-            self._conditions[key] = (a, f, cond)      # keep a and f alive: ids stay valid
-        if isinstance(cond, str):
-            return [init, self.obligation(st, "dI", None, failure=cond)]
+            try:
+                darboux = dbx_condition(f, field, frozenset(field))
+            except NotDifferentiable:
+                darboux = None
+            hit = self._conditions[key] = (a, f, cond, darboux)   # a, f kept: ids stay valid
+        cond, darboux = hit[2], hit[3]
         hs = st.fact(dom, *cuts)
-        return [init, self.obligation(hs, "dI", substitute(cond, along), exact=False)]
+        if isinstance(cond, str):
+            di = self.obligation(st, "dI", None, failure=cond)
+        else:
+            di = self.obligation(hs, "dI", substitute(cond, along), exact=False)
+        if darboux is None:
+            return [init, di]
+        # dI, else the Darboux inequality with the cofactor sympy found
+        dbx = self.obligation(hs, "dbx", substitute(darboux, along), exact=False)
+        return [init, AnyOf("dI or dbx", (("dI", (di,)), ("dbx", (dbx,))))]
 
     def _solution(self, a: ir.ODE):
         """The ODE's polynomial solution in its own names (x for the initial
