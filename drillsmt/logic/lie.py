@@ -156,8 +156,14 @@ def dbx_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset)
             if cofactor != 0:
                 useful.append(g)
             rest = from_sympy(sympy.expand(dp - cofactor * sp))
+            # the argument needs g continuous along the flow: besides the
+            # formula's own divisors, the cofactor's (sympy.div may divide by
+            # a leading coefficient) must be non-zero; expanding g*p could
+            # cancel them out of ``rest``
+            needed = divisors(g) + [d for d in divisors(from_sympy(cofactor))
+                                    if d not in divisors(g)]
             return conj([ir.Cmp(rel, rest, ir.Number(Fraction(0)))] +
-                        [ir.Cmp("!=", d, ir.Number(Fraction(0))) for d in divisors(g)])
+                        [ir.Cmp("!=", d, ir.Number(Fraction(0))) for d in needed])
         if isinstance(g, (ir.And, ir.Or)):
             return ir.And(cond(g.left), cond(g.right))
         if isinstance(g, ir.Imply) and not (free_symbols(g.left) & evolving):
