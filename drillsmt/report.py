@@ -8,10 +8,6 @@ from typing import List
 from .verdict import EntryResult, Verdict
 
 
-def _value_json(v):
-    return v.exact
-
-
 def entry_json(r: EntryResult) -> dict:
     cex = None
     if r.counterexample is not None:

@@ -25,7 +25,6 @@ from ..frontend import ir, printer
 
 _SIMPLE = re.compile(r"^[A-Za-z~!@$%^&*_+=<>.?/-][A-Za-z0-9~!@$%^&*_+=<>.?/-]*$")
 
-INTERPRETED = ("abs", "min", "max")
 
 
 class NotFirstOrder(Exception):
