@@ -102,7 +102,8 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
             break
         for ob, res in zip(needed, solve_all(needed, timeout, session)):
             solved[ob.id] = res
-    return _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names)
+    return _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
+                   model.constants)
 
 
 class _Pool:
@@ -245,8 +246,11 @@ def _walk(goals, solved: Dict[str, ObligationResult], needed: List[Obligation],
     return ok, out
 
 
+MAX_REPLAYS = 6        # invalid obligations replayed per entry, in order
+
+
 def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
-            seconds: float, source_names=frozenset()) -> EntryResult:
+            seconds: float, source_names=frozenset(), constants=frozenset()) -> EntryResult:
     counts: Dict[str, int] = {}
     for n in notes:
         counts[n] = counts.get(n, 0) + 1
@@ -256,25 +260,44 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     # verdict then looks at all of them.
     bad = [r for r in live if r.status in ("invalid", "failed")]
     unknown = [r for r in live if r.status == "unknown"]
-    for r in bad:
-        if r.status == "invalid":
-            genuine, why = confirm(r)
-            if genuine:
-                cex = Counterexample(r.obligation.id, r.obligation.branch, r.model, True, why,
-                                     _initial(r.model, source_names),
-                                     tuple(fc.duration for fc in r.obligation.flow_checks))
-                return EntryResult(file, name, Verdict.REFUTED, seconds,
-                                   f"refuted: {r.obligation.rule} on {r.obligation.branch} has a "
-                                   f"real counterexample ({why})", tuple(results), cex,
-                                   tuple(notes))
+    replays = {}
+
+    def cex_of(r, genuine, why):
+        rep = replays.get(r.obligation.id)
+        return Counterexample(r.obligation.id, r.obligation.branch, r.model, genuine, why,
+                              _initial(r.model, source_names),
+                              tuple(fc.duration for fc in r.obligation.flow_checks),
+                              rep.classification if rep else "",
+                              rep.explanation if rep else "",
+                              rep.trace if rep else None,
+                              rep.violated if rep else "")
+
+    invalid = [r for r in bad if r.status == "invalid"]
+    for r in invalid:
+        genuine, why = confirm(r)
+        if genuine:
+            replays[r.obligation.id] = _replay(r, constants, exact_path=True)
+            return EntryResult(file, name, Verdict.REFUTED, seconds,
+                               f"refuted: {r.obligation.rule} on {r.obligation.branch} has a "
+                               f"real counterexample ({why})", tuple(results),
+                               cex_of(r, True, why), tuple(notes))
+    # Replay the solver's models with the true dynamics: a run from an
+    # initial state that breaks the postcondition, re-checked rigorously,
+    # refutes the Problem even where the proof used cuts.
+    for r in invalid[:MAX_REPLAYS]:
+        rep = replays[r.obligation.id] = _replay(r, constants)
+        if rep is not None and rep.classification == "genuine counterexample" and rep.confirmed:
+            return EntryResult(file, name, Verdict.REFUTED, seconds,
+                               f"refuted: replaying {r.obligation.id} {r.obligation.rule} on "
+                               f"{r.obligation.branch} with the true dynamics gives a real "
+                               f"counterexample: {rep.explanation}", tuple(results),
+                               cex_of(r, True, rep.explanation), tuple(notes))
     if bad:
         first = next((r for r in bad if r.status == "invalid"), bad[0])
         cex = None
         if first.status == "invalid":
             _, why = confirm(first)
-            cex = Counterexample(first.obligation.id, first.obligation.branch, first.model,
-                                 False, why, _initial(first.model, source_names),
-                                 tuple(fc.duration for fc in first.obligation.flow_checks))
+            cex = cex_of(first, False, why)
         what = first.reason or ("invalid" if first.status == "invalid" else "failed")
         return EntryResult(file, name, Verdict.UNPROVED, seconds,
                            f"unproved: {first.obligation.id} {first.obligation.rule} on "
@@ -288,6 +311,19 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     return EntryResult(file, name, Verdict.PROVED, seconds,
                        f"proved: {len(live)} obligations valid", tuple(results), None,
                        tuple(notes))
+
+
+def _replay(r: ObligationResult, constants, exact_path: bool = False):
+    """The replay of an invalid obligation, or None where it cannot run.
+    A failure inside the simulator never changes a verdict: it only loses
+    the replay."""
+    from .dynamics import replay as rp
+    if r.approximate or not r.model:
+        return None
+    try:
+        return rp.replay(r.obligation, r.model, constants)
+    except Exception as e:     # a simulator bug must not turn into a verdict
+        return rp.Replayed(rp.NONE, f"replay failed: {type(e).__name__}: {e}")
 
 
 def _initial(model, source_names) -> tuple:

@@ -9,8 +9,8 @@ verdict after the checker decided it.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
-from typing import Optional, Tuple
+from dataclasses import dataclass, field
+from typing import Any, Optional, Tuple
 
 from .backends.z3backend import Value
 from .logic.obligations import Obligation
@@ -65,6 +65,12 @@ class Counterexample:
     explanation: str
     initial: Tuple[str, ...] = ()     # which names of ``state`` are the initial state
     durations: Tuple[str, ...] = ()   # which are the durations of solved ODEs
+    # the replay with the true dynamics (dynamics.replay): its class, what it
+    # says, and the run itself (a simulator Trace) for reports and plots
+    classification: str = ""
+    replay_explanation: str = ""
+    run: Any = field(default=None, compare=False, repr=False)
+    violated: str = ""
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,8 @@ ALLOWED = {
     "logic": {"frontend", "logic", "errors"},
     "backends": {"frontend", "backends", "errors"},
     "verdict": {"backends", "logic", "verdict"},
-    "checker": {"frontend", "logic", "backends", "verdict", "errors", "checker"},
+    "checker": {"frontend", "logic", "backends", "verdict", "errors", "checker", "dynamics"},
+    "dynamics": {"frontend", "logic", "backends", "dynamics", "errors"},
 }
 
 

@@ -91,7 +91,8 @@ def test_loop_without_annotation_tries_candidates():
                              "x >= 0 & y >= 0 -> [{x := x + y; y := y + 1;}*]x >= 0"))
     assert str(r.verdict) == "proved"
     assert any("precondition" in n for n in r.notes)
-    assert check("Real x;", "x >= 0 -> [{x := x - 1;}*]x >= 0") == "unproved"
+    # false (x = 0 steps to -1): the failed step's replay from x = 0 refutes it
+    assert check("Real x;", "x >= 0 -> [{x := x - 1;}*]x >= 0") == "refuted"
 
 
 def test_loop_forgets_what_the_body_changes():
@@ -99,7 +100,7 @@ def test_loop_forgets_what_the_body_changes():
     assert check("Real x; Real y;", "x = 0 & y = 1 -> [{x := x + y;}*@invariant(y = 1)]y = 1") \
         == "proved"
     assert check("Real x; Real y;", "x = 0 & y = 1 -> [{x := x + y;}*@invariant(y = 1)]x = 0") \
-        == "unproved"
+        in NOT_PROVED
 
 
 # ------------------------------------------------------------------ ODEs

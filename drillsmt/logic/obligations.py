@@ -12,7 +12,7 @@ These are frozen data; nothing here talks to a solver.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional, Tuple, Union
 
 from ..frontend import ir
@@ -26,6 +26,24 @@ class FlowCheck:
     duration: str
     time: str
     domain_at: ir.Formula
+
+
+@dataclass(frozen=True)
+class Replay:
+    """How to re-run an obligation's branch with the true dynamics.
+
+    Not part of the proof: the simulator reads it to replay a solver's model
+    (``dynamics.replay``). ``decisions`` are in execution order:
+    ``("choice", k)`` (the k-th alternative, 1-based, of a flattened
+    choice), ``("any", x, symbol)`` (x := * took the symbol's value) and
+    ``("ode", duration symbol or "", ((x, symbol at the end), ...))``.
+    """
+    program: ir.Program                     # the loop body (a step), or the Problem's program
+    start: Tuple[Tuple[str, str], ...]      # variable -> symbol holding its value at the start
+    decisions: Tuple[tuple, ...]
+    invariant: Optional[ir.Formula]         # what one run must keep (the loop invariant)
+    post: Optional[ir.Formula]              # the Problem's postcondition
+    assumptions: Optional[ir.Formula]       # None: the start is not an initial state
 
 
 @dataclass(frozen=True)
@@ -44,6 +62,7 @@ class Obligation:
     # alone are contradictory the branch is infeasible and the obligation
     # valid; the checker tests that once per branch.
     path: Optional[int] = None
+    replay: Optional[Replay] = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)

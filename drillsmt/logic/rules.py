@@ -33,7 +33,7 @@ from ..frontend.elaborate import Model
 from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
                              has_modality, nodes, substitute, term_symbols)
 from .lie import NotDifferentiable, dbx_condition, di_condition, divisors, from_sympy, to_sympy
-from .obligations import AnyOf, FlowCheck, Obligation
+from .obligations import AnyOf, FlowCheck, Obligation, Replay
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,9 @@ class State:
     exact: bool = True                          # no over-approximation on this path yet
     flow_checks: Tuple[FlowCheck, ...] = ()
     path_len: Optional[int] = None              # facts[:path_len]: this ODE's path condition
+    # for replaying the branch in the simulator (never read by the rules)
+    replay: Optional[Replay] = None             # the program being replayed, decisions empty
+    decisions: Tuple[tuple, ...] = ()
 
     @property
     def env(self) -> Dict[str, ir.Term]:
@@ -59,6 +62,9 @@ class State:
 
     def at(self, label: str) -> "State":
         return replace(self, path=self.path + (label,))
+
+    def decide(self, *d) -> "State":
+        return replace(self, decisions=self.decisions + (d,)) if self.replay else self
 
 
 Post = Tuple[ir.Formula, str]   # postcondition still to show, and the rule that closes it
@@ -110,6 +116,7 @@ class ObligationGenerator:
         self.taken = set(model.names)
         self.count = 0
         self.assumptions: list = []     # top-level antecedents, as written: the precondition
+        self.dropped_assumption = False # a modal antecedent was dropped (replays: no initial state)
         self._conditions: dict = {}     # (ODE, formula) -> dI condition, in the ODE's own names
         self._solutions: dict = {}      # ODE -> polynomial solution or None
         self._placeheld: dict = {}      # cut -> the cut with old() as placeholders
@@ -128,6 +135,7 @@ class ObligationGenerator:
             hypotheses=st.facts, goal=goal, note=note, failure=failure,
             exact=st.exact if exact is None else exact, flow_checks=st.flow_checks,
             path=st.path_len,
+            replay=None if st.replay is None else replace(st.replay, decisions=st.decisions),
         )
 
     def generate(self) -> list:
@@ -148,6 +156,10 @@ class ObligationGenerator:
                 # Dropping an assumption is a sound weakening, but the path
                 # no longer describes only real runs.
                 st2 = replace(st, exact=False)
+                if top:
+                    # a replayed start state could break the dropped
+                    # assumption: it is then no initial state
+                    self.dropped_assumption = True
                 return self.decompose(f.right, st2.at("modal assumption dropped"), rule, top)
             _plain(a, "an assumption")
             if top:
@@ -157,10 +169,28 @@ class ObligationGenerator:
             ups = {x: ir.Var(self.fresh(x)) for x in f.vars}
             return self.decompose(f.body, st.assign(ups), rule, top)
         if isinstance(f, ir.Box):
+            if top and st.replay is None and not has_modality(f.body):
+                start = self._start(st, f.program)
+                if start is not None:
+                    st = replace(st, replay=Replay(
+                        f.program, start, (), None, f.body,
+                        None if self.dropped_assumption else conj(self.assumptions)))
             return self.execute((f.program,), (f.body, rule), st)
         if isinstance(f, ir.Diamond):
             raise Unsupported(f"diamond modality <{_short(f.program)}>")
         raise Unsupported(f"a modality under {type(f).__name__.lower()}")
+
+    def _start(self, st: State, program) -> Optional[Tuple[Tuple[str, str], ...]]:
+        """variable -> symbol holding its value, for the variables ``program``
+        reads; None if some value is not a plain symbol (no replay then)."""
+        env = st.env
+        out = []
+        for x in sorted(free_symbols(program) & self.model.state_vars):
+            v = env.get(x, ir.Var(x))
+            if not isinstance(v, ir.Var):
+                return None
+            out.append((x, v.name))
+        return tuple(out)
 
     # ------------------------------------------------- symbolic execution
     def execute(self, todo: Tuple[ir.Program, ...], post: Post, st: State) -> list:
@@ -172,7 +202,8 @@ class ObligationGenerator:
             _plain(a.term, f"{a.var} := ...")
             return self.execute(rest, post, st.assign({a.var: substitute(a.term, env)}))
         if isinstance(a, ir.AssignAny):
-            return self.execute(rest, post, st.assign({a.var: ir.Var(self.fresh(a.var))}))
+            v = self.fresh(a.var)
+            return self.execute(rest, post, st.assign({a.var: ir.Var(v)}).decide("any", a.var, v))
         if isinstance(a, ir.Test):
             if has_modality(a.cond):
                 raise Unsupported("a modality inside a test")
@@ -189,7 +220,8 @@ class ObligationGenerator:
             out = []
             name = f"{a.origin} choice" if a.origin else "choice"
             for i, alt in enumerate(alts, 1):
-                out += self.execute((alt,) + rest, post, st.at(f"{name} {i} ({_short(alt)})"))
+                out += self.execute((alt,) + rest, post,
+                                    st.at(f"{name} {i} ({_short(alt)})").decide("choice", i))
             return out
         if isinstance(a, ir.Loop):
             return self.loop(a, rest, post, st)
@@ -224,13 +256,24 @@ class ObligationGenerator:
 
     def loop_with(self, a: ir.Loop, inv: ir.Formula, rest, post: Post, st: State) -> list:
         env = st.env
-        init = self.obligation(st.at("init"), "loop init", substitute(inv, env), exact=False)
+        init = self.obligation(replace(st, replay=None).at("init"), "loop init",
+                               substitute(inv, env), exact=False)
         ups = {x: ir.Var(self.fresh(x)) for x in sorted(bound_vars(a.body))}
         sh = replace(st.assign(ups), exact=False)
         sh = sh.fact(substitute(inv, sh.env))
-        step = self.execute((a.body,), (inv, "loop step"), sh.at("step"))
+        # a step replays the body from the invariant state; that state is an
+        # initial state only if the loop is the Problem's whole program
+        base, step_st = st.replay, replace(sh, replay=None, decisions=())
+        if base is not None:
+            start = self._start(sh, a.body)
+            if start is not None:
+                initial = base.program is a and not rest
+                step_st = replace(step_st, replay=Replay(
+                    a.body, start, (), inv, base.post if initial else None,
+                    base.assumptions if initial else None))
+        step = self.execute((a.body,), (inv, "loop step"), step_st.at("step"))
         use_post = (post[0], "loop use") if not rest else post
-        use = self.execute(rest, use_post, sh.at("use"))
+        use = self.execute(rest, use_post, replace(sh, replay=None, decisions=()).at("use"))
         return [init] + step + use
 
     # --------------------------------------------------------------- ODEs
@@ -271,7 +314,8 @@ class ObligationGenerator:
                 dur, r = self.fresh("t"), self.fresh("r")
                 sol = {x: substitute(t, {**env, _DURATION: ir.Var(dur)})
                        for x, t in solution.items()}
-                return defined + self.solved(sol, dur, r, dom, rhs_divisors, rest, post, st)
+                return defined + self.solved(sol, dur, r, dom, rhs_divisors, rest, post,
+                                             st.decide("ode", dur, ()))
 
         # Derivatives are taken once per ODE in the variables' own names and
         # then instantiated: a Lie derivative commutes with substituting
@@ -290,7 +334,7 @@ class ObligationGenerator:
             goals += self.di(st.at(label), a, c0, at_start, along, dom_f, tuple(cuts))
             cuts.append(substitute(c0, along))
         after = replace(st.assign({x: ir.Var(n) for x, n in evolving.items()}), exact=False)
-        after = after.fact(dom_f, *cuts)
+        after = after.fact(dom_f, *cuts).decide("ode", "", tuple(sorted(evolving.items())))
         if not last:
             return goals + self.execute(rest, post, after.at("ode: dW"))
         parts = conjuncts(post[0])

@@ -1,0 +1,381 @@
+"""Replay of a failed obligation with the true dynamics, and its classification.
+
+An invalid obligation comes with a solver model: a state where the rule's
+premise fails. The obligation carries how its branch was reached
+(``obligations.Replay``): the program (the loop body for a step), which
+symbol holds each variable's value at the start, and the decisions taken
+on the branch. Replaying runs that branch from the model's start state in
+the simulator, with the true flow instead of the proof's cuts, for as long
+as the ODE's domain allows (every such state is a possible end of the
+body), and checks the loop invariant and the Problem's postcondition along
+it. The classification says what the failure means:
+
+- ``genuine counterexample``: the start state satisfies the Problem's
+  assumptions and the run violates its postcondition. Re-checked
+  rigorously before it is said: the start state, every test, the state at
+  the chosen stopping time, and the domain on the whole flow, in rational
+  arithmetic (polynomial flows; the domain by Z3 over [0, t]) or with
+  mpmath intervals (exponential flows; the domain by interval subdivision).
+  Only this class refutes a Problem.
+- ``genuine step violation``: the true run from this state breaks the loop
+  invariant (or the postcondition, from a state that is not initial): the
+  invariant is not inductive, but that alone refutes nothing.
+- ``weak proof``: the true run keeps the invariant; the cut or invariant the
+  proof used is too weak (e.g. a quadratic position bound that overshoots
+  where the true flow turns).
+- ``not replayed``: no recipe (a loop's use, an init), or the model is not
+  a concrete run (irrational values, numeric-only flows for an exact claim).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Dict, List, Optional, Tuple
+
+import sympy
+from mpmath import iv
+
+from ..backends import z3backend
+from ..frontend import ir, printer
+from ..frontend.walk import conjuncts, free_symbols
+from ..logic.lie import NotDifferentiable, from_sympy
+from ..logic.obligations import Obligation
+from . import arith
+from .arith import NotRigorous, NotSimulable, fformula, rformula, rsympy
+from .flows import TIME, closed_form, inputs_of
+from .simulate import DOMAIN_TOL, Decisions, Given, Point, Simulator, Trace
+
+GENUINE = "genuine counterexample"
+STEP = "genuine step violation"
+WEAK = "weak proof"
+NONE = "not replayed"
+
+DEFAULT_CONSTANT = Fraction(1)      # a constant the obligation does not mention
+
+
+@dataclass(frozen=True)
+class Replayed:
+    classification: str
+    explanation: str
+    trace: Optional[Trace] = None
+    confirmed: bool = False                    # the violation was re-checked rigorously
+    violated: str = ""                         # the conjunct that fails, in .kyx notation
+    at_time: Optional[float] = None            # when, on the trace's clock
+    start: Tuple[Tuple[str, Fraction], ...] = ()
+    final: Tuple[Tuple[str, str], ...] = ()    # the violating state, rigorously (exact or interval)
+    defaults: Tuple[str, ...] = ()             # constants the model left open, taken as 1
+
+
+class _ReplayDecisions(Given):
+    """The branch's decisions with the solver's values; an ODE runs to the
+    end of its domain when it is the body's last statement (any stopping
+    time is a run), else for the model's duration (its clock's advance)."""
+
+    def __init__(self, recipe_decisions, values: Dict[str, Fraction]):
+        self.values = values
+        super().__init__(recipe_decisions)
+
+    def value(self, var, env):
+        d = self._next("any")
+        return (self.values.get(d[2], Fraction(0)),) if d else (Fraction(0),)
+
+    def duration(self, ode, env, last):
+        d = self._next("ode")
+        if d is None or last:
+            return None
+        dur, ends = d[1], dict(d[2])
+        if dur and dur in self.values:
+            return max(0.0, float(self.values[dur]))
+        for x, rhs in ode.eqs:
+            if isinstance(rhs, ir.Number) and rhs.value == 1 and ends.get(x) in self.values:
+                return max(0.0, float(self.values[ends[x]] - Fraction(env[x])))
+        return None
+
+
+def _robustly_false(f: ir.Formula, env) -> bool:
+    return not bool(fformula(f, env, DOMAIN_TOL))
+
+
+def _violations(trace: Trace, f: ir.Formula):
+    """End-capable points where ``f`` fails beyond rounding, first first."""
+    out = []
+    for i, p in enumerate(trace.points):
+        if p.end and _robustly_false(f, {k: float(v) for k, v in p.state}):
+            out.append(i)
+    return out
+
+
+def _failing_conjunct(f: ir.Formula, env) -> str:
+    for c in conjuncts(f):
+        if _robustly_false(c, env):
+            return printer.formula(c)
+    return printer.formula(f)
+
+
+def replay(ob: Obligation, model: Tuple[Tuple[str, object], ...], constants,
+           horizon: float = 10.0) -> Replayed:
+    """Replay ``ob`` from its solver ``model`` (name -> Value) and classify."""
+    rec = ob.replay
+    if rec is None:
+        why = {"loop init": "an init obligation: the assumptions do not imply the invariant",
+               "loop use": "a use obligation: the invariant does not imply the postcondition"}
+        return Replayed(NONE, why.get(ob.rule, "this obligation has no branch to replay"))
+    values: Dict[str, Fraction] = {}
+    for name, v in model:
+        if v.rational is None:
+            return Replayed(NONE, f"the value of {name} is irrational; no exact replay")
+        values[name] = v.rational
+    env: Dict[str, Fraction] = {}
+    defaults = []
+    for c in sorted(constants):
+        if c in values:
+            env[c] = values[c]
+        else:
+            env[c] = DEFAULT_CONSTANT
+            defaults.append(c)
+    for x, sym in rec.start:
+        env[x] = values.get(sym, Fraction(0))
+    checks = [f for f in (rec.invariant, rec.post) if f is not None]
+    for f in checks + ([rec.assumptions] if rec.assumptions is not None else []):
+        for x in free_symbols(f):
+            env.setdefault(x, values.get(x, Fraction(0)))
+    known = [float(v) for d in rec.decisions if d[0] == "ode" and d[1] in values
+             for v in (values[d[1]],)]
+    span = max([horizon] + [2 * k for k in known])
+    start = tuple(sorted(env.items()))
+    base = dict(start=start, defaults=tuple(defaults))
+    try:
+        sim = Simulator(_ReplayDecisions(rec.decisions, values), span)
+        trace = sim.run(rec.program, dict(env), 1)
+    except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError) as e:
+        return Replayed(NONE, f"the branch cannot be simulated: {e}", **base)
+    if trace.status != "completed":
+        return Replayed(WEAK, "the true run from the solver's state does not take this branch "
+                              "(a test after a flow fails): the obligation's state is not reached "
+                              "by the true dynamics", trace, **base)
+    duration = trace.points[-1].time
+    post_bad = _violations(trace, rec.post) if rec.post is not None else []
+    inv_bad = _violations(trace, rec.invariant) if rec.invariant is not None else []
+    initial = None
+    if rec.assumptions is not None:
+        try:
+            initial = rformula(rec.assumptions, env)
+        except NotRigorous:
+            initial = None
+    if post_bad:
+        i = post_bad[0]
+        p = trace.points[i]
+        what = _failing_conjunct(rec.post, {k: float(v) for k, v in p.state})
+        ok, why, final = confirm_point(rec.program, env, trace, i, rec.post)
+        if ok and initial is True:
+            return Replayed(GENUINE,
+                            f"from a state satisfying the Problem's assumptions, the true run of "
+                            f"this branch violates `{what}` at t = {p.time:.6g}; confirmed {why}",
+                            trace, True, what, p.time, final=final, **base)
+        reason = ("the start state is not an initial state of the Problem" if initial is False
+                  else "the start state's assumptions could not be decided" if initial is None
+                  else f"the rigorous re-check did not confirm it ({why})")
+        return Replayed(STEP, f"the true run from this state violates `{what}` at "
+                              f"t = {p.time:.6g}, but {reason}", trace, ok, what, p.time,
+                        final=final, **base)
+    if inv_bad:
+        i = inv_bad[0]
+        p = trace.points[i]
+        what = _failing_conjunct(rec.invariant, {k: float(v) for k, v in p.state})
+        ok, why, final = confirm_point(rec.program, env, trace, i, rec.invariant)
+        how = f"confirmed {why}" if ok else f"seen numerically ({why})"
+        return Replayed(STEP, f"the true run from this invariant state breaks `{what}` at "
+                              f"t = {p.time:.6g} ({how}): the invariant is not inductive",
+                        trace, ok, what, p.time, final=final, **base)
+    kept = ", ".join(f"`{printer.formula(f)}`" for f in checks) or "the goal"
+    return Replayed(WEAK, f"the true run from the solver's state keeps {kept} at all "
+                          f"{sum(p.end for p in trace.points)} states it can stop in over "
+                          f"{duration:.6g} time units; the {_what(ob)} is too weak",
+                    trace, **base)
+
+
+def _what(ob: Obligation) -> str:
+    if ob.rule == "dW":
+        return "domain and cuts the proof kept (dW)"
+    if ob.rule in ("dI", "dbx", "dI init"):
+        return f"induction step of the cut or invariant ({ob.rule})"
+    return f"invariant or cut used by {ob.rule}"
+
+
+# ---------------------------------------------------- rigorous re-check
+def confirm_point(program, env: Dict[str, Fraction], trace: Trace, index: int,
+                  f: ir.Formula):
+    """Re-run the trace's decisions rigorously, stopping at point ``index``,
+    and decide whether ``f`` is false there. Returns (ok, how, final)."""
+    p = trace.points[index]
+    decisions = list(trace.decisions)
+    if p.flow >= 0:
+        # the run ends on flow p.flow at local time p.time - its start
+        k = [i for i, d in enumerate(decisions) if d[0] == "ode"][p.flow]
+        candidates = _times(_local(trace, p), trace, p)
+        last_reason = "no stopping time tried"
+        for tau in candidates:
+            ds = decisions[:k] + [("ode", tau)]
+            ok, why, final = _rigorous(program, env, ds, f)
+            if ok:
+                return True, why, final
+            last_reason = why
+        return False, last_reason, ()
+    ds = [d if d[0] != "ode" else ("ode", Fraction(repr(d[1]))) for d in decisions]
+    return _rigorous(program, env, ds, f)
+
+
+def _local(trace: Trace, p: Point) -> float:
+    first = next(q for q in trace.points if q.flow == p.flow)
+    return p.time - first.time
+
+
+def _times(t: float, trace: Trace, p: Point) -> List[Fraction]:
+    """Rational stopping times near the float one: the violation lies in an
+    open set, so a nearby rational inside the domain usually shows it too."""
+    out = []
+    for scale in (1, 1 - 1e-9, 1 - 1e-6, 1 - 1e-3, 0.999 * 0.99):
+        x = Fraction(repr(float(t * scale))).limit_denominator(10 ** 12)
+        if x >= 0 and x not in out:
+            out.append(x)
+    return out
+
+
+class _Fail(Exception):
+    pass
+
+
+def _rigorous(program, env, decisions, f):
+    src = Given(decisions)
+    env = dict(env)
+    try:
+        final = _run(program, env, src)
+        if src.queue:
+            return False, "the decisions did not fit the program", ()
+        v = rformula(f, final)
+    except _Fail as e:
+        return False, str(e), ()
+    except (NotRigorous, NotSimulable) as e:
+        return False, str(e), ()
+    shown = tuple(sorted((k, _show(v_)) for k, v_ in final.items()))
+    if v is False:
+        how = ("in exact rational arithmetic" if all(isinstance(x, Fraction)
+                                                      for x in final.values())
+               else "with interval arithmetic (mpmath, outward rounding)")
+        return True, how + ", with the domain checked on the whole flow", shown
+    return False, ("the formula holds there" if v else "interval bounds too wide to decide"), shown
+
+
+def _show(v) -> str:
+    if isinstance(v, Fraction):
+        return str(v)
+    return f"[{iv.nstr(v.a, 17)}, {iv.nstr(v.b, 17)}]"
+
+
+def _run(a, env, src: Given):
+    """Execute one program rigorously with every decision given."""
+    if isinstance(a, ir.Assign):
+        env[a.var] = arith.rterm(a.term, env)
+    elif isinstance(a, ir.AssignAny):
+        (v,) = src.value(a.var, env)
+        env[a.var] = Fraction(v)
+    elif isinstance(a, ir.Test):
+        r = rformula(a.cond, env)
+        if r is not True:
+            raise _Fail(f"test `{printer.formula(a.cond)}` is "
+                        f"{'false' if r is False else 'undecided'} in the rigorous run")
+    elif isinstance(a, ir.Seq):
+        _run(a.first, env, src)
+        _run(a.second, env, src)
+    elif isinstance(a, ir.Choice):
+        alts = []
+        node = a
+        while isinstance(node, ir.Choice):
+            alts.append(node.left)
+            node = node.right
+        alts.append(node)
+        (k,) = src.choice(len(alts), a, env)
+        _run(alts[k - 1], env, src)
+    elif isinstance(a, ir.ODE):
+        d = src._next("ode")
+        if d is None:
+            raise _Fail("no duration for a flow")
+        _flow(a, env, Fraction(d[1]))
+    else:
+        raise _Fail(f"cannot re-check {type(a).__name__} rigorously")
+    return env
+
+
+def _flow(a: ir.ODE, env, tau: Fraction):
+    dom = a.domain if a.domain is not None else ir.TrueF()
+    ins = inputs_of(a)
+    if any(not isinstance(env.get(n), Fraction) for n in ins):
+        raise _Fail("a flow's inputs are not exact")
+    if rformula(dom, env) is not True:
+        raise _Fail("the domain does not hold at the start of a flow")
+    cf = closed_form(a, {n: env[n] for n in ins})
+    if cf is None:
+        raise _Fail("the flow has no verified closed form (numeric only)")
+    xs = [x for x, _ in cf.exprs]
+    base = {x: env[x] for x in xs}
+    if cf.kind == "polynomial" and all(isinstance(v, Fraction) for v in base.values()):
+        _domain_exact(cf, dom, env, tau)
+    else:
+        _domain_intervals(cf, dom, env, tau)
+    at = dict(base)
+    at[TIME.name] = tau
+    new = {x: rsympy(e, at) for x, e in cf.exprs}
+    env.update(new)
+
+
+def _domain_exact(cf, dom, env, tau):
+    """Polynomial flow, rational start: Z3 decides dom on all of [0, tau]."""
+    r = "r#replay"
+    sub = {sympy.Symbol(x, real=True): sympy.Rational(v.numerator, v.denominator)
+           for x, v in env.items() if isinstance(v, Fraction)}
+    sub[TIME] = sympy.Symbol(r, real=True)
+    try:
+        along = {x: from_sympy(sympy.expand(e.xreplace(sub))) for x, e in cf.exprs}
+    except NotDifferentiable as e:
+        raise _Fail(str(e)) from None
+    from ..frontend.walk import substitute
+    fixed = {k: ir.Number(v) for k, v in env.items() if isinstance(v, Fraction)}
+    fixed.update(along)
+    goal = substitute(dom, fixed)
+    rv = ir.Var(r)
+    res = z3backend.check_valid((ir.Cmp(">=", rv, ir.Number(Fraction(0))),
+                                 ir.Cmp("<=", rv, ir.Number(tau))), goal, 10.0)
+    if res.status != "valid":
+        raise _Fail("the flow leaves its domain before the stopping time (Z3)")
+
+
+MAX_PIECES = 4000
+
+
+def _domain_intervals(cf, dom, env, tau):
+    """Exponential flow: cover [0, tau] by pieces on each of which the
+    interval enclosure of the flow satisfies the domain for certain."""
+    xs = [x for x, _ in cf.exprs]
+    todo = [(Fraction(0), tau)]
+    pieces = 0
+    while todo:
+        lo, hi = todo.pop()
+        pieces += 1
+        if pieces > MAX_PIECES:
+            raise _Fail("could not show the domain on the whole flow within "
+                        f"{MAX_PIECES} interval pieces")
+        t_iv = iv.mpf([arith.to_interval(lo).a, arith.to_interval(hi).b])
+        at = {x: env[x] for x in xs}
+        at[TIME.name] = t_iv
+        e = dict(env)
+        e.update({x: rsympy(ex, at) for x, ex in cf.exprs})
+        r = rformula(dom, e)
+        if r is True:
+            continue
+        if r is False:             # outside for certain on this whole piece
+            raise _Fail("the flow is outside its domain at some time before the stop")
+        if hi - lo < tau / 2 ** 40:
+            raise _Fail("the domain is undecided at some time of the flow (touches its boundary)")
+        mid = (lo + hi) / 2
+        todo += [(mid, hi), (lo, mid)]

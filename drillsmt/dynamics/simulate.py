@@ -1,0 +1,391 @@
+"""Running hybrid programs from concrete states: the simulator.
+
+A run executes the IR directly. Assignments and tests are evaluated as
+they stand; what the program leaves open is asked of a *decision source*:
+which alternative of a choice ``a ++ b``, which value for ``x := *``, how long
+an ODE runs, how many times a loop repeats. A test that fails ends that
+alternative, and the executor backtracks to the last open decision (depth
+first), so a source may propose values freely: ``wob := *; ?(guard)`` under
+a source proposing the nominal weight on bit first and 0 next behaves like
+the controller a modeller has in mind.
+
+Flows use ``flows.closed_form`` where there is one, else scipy. The domain
+is located by sampling the flow densely and bisecting between the last
+sample inside and the first outside (the event), so a run stops where its
+domain ends. A domain left and re-entered between two samples is missed;
+that only affects plots and searches, never a verdict: a run that is to
+refute a Problem is re-checked rigorously by ``replay``.
+
+Values stay exact ``Fraction`` while only rational arithmetic happened
+(discrete steps from a rational state); a flow makes them floats. The
+trace records every state with its time, and whether the loop body could
+end there (every state along an ODE that is the body's last statement is
+such a state, since the ODE may stop at any time).
+
+This module decides nothing; it never calls a solver.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Dict, Iterable, List, Optional, Tuple
+
+import numpy as np
+
+from ..frontend import ir, printer
+from ..frontend.walk import conj
+from . import arith
+from .arith import NotSimulable, fformula, fterm
+from .flows import NumericFlow, closed_form, defined, inputs_of
+
+SAMPLES = 400          # samples per flow to locate the domain's end
+PLOT_POINTS = 120      # states recorded per flow
+
+
+# ------------------------------------------------------------------ trace
+@dataclass(frozen=True)
+class Point:
+    time: float
+    state: Tuple[Tuple[str, object], ...]
+    label: str                       # the statement that produced this state
+    end: bool = False                # the loop body may end here
+    iteration: int = 0
+    flow: int = -1                   # index of the flow this point lies on, -1: discrete
+
+    def env(self) -> Dict[str, object]:
+        return dict(self.state)
+
+
+@dataclass(frozen=True)
+class FlowRecord:
+    """One ODE segment of a run, enough to re-check it rigorously."""
+    ode: ir.ODE
+    start: Tuple[Tuple[str, object], ...]       # the state where it began
+    duration: float
+    kind: str                                   # polynomial | exponential | numeric
+    stop: str                                   # "duration" | "domain" | "horizon"
+    iteration: int = 0
+
+
+@dataclass(frozen=True)
+class Trace:
+    points: Tuple[Point, ...]
+    decisions: Tuple[tuple, ...]     # what was decided, concretely, in execution order
+    flows: Tuple[FlowRecord, ...]
+    status: str                      # "completed" | "blocked" (no alternative passes its tests)
+    iterations: int = 0
+    message: str = ""
+
+    def series(self, name: str) -> Tuple[np.ndarray, np.ndarray]:
+        ts = [p.time for p in self.points if name in dict(p.state)]
+        vs = [float(dict(p.state)[name]) for p in self.points if name in dict(p.state)]
+        return np.array(ts), np.array(vs)
+
+    @property
+    def final(self) -> Dict[str, object]:
+        return self.points[-1].env() if self.points else {}
+
+
+# ------------------------------------------------------- decision sources
+class Decisions:
+    """Where a run's open decisions come from. Each method returns the
+    candidates to try, in order; the executor backtracks through them."""
+
+    def choice(self, n: int, node: ir.Choice, env) -> Iterable[int]:
+        return range(1, n + 1)
+
+    def value(self, var: str, env) -> Iterable[object]:
+        return (Fraction(0),)
+
+    def duration(self, ode: ir.ODE, env, last: bool) -> Optional[float]:
+        """None: until the domain ends (or the horizon)."""
+        return None
+
+    def iterations(self, loop: ir.Loop) -> int:
+        return 1
+
+
+class Policy(Decisions):
+    """A plausible controller: alternatives in the order written, ``x := *``
+    tries the given input value first (``inputs``), then 0, then seeded
+    random values; every ODE runs until its domain ends or ``max_duration``."""
+
+    def __init__(self, inputs: Dict[str, object] = None, seed: int = 0, tries: int = 3,
+                 max_duration: Optional[float] = None, iterations: int = 10,
+                 random_order: bool = False):
+        self.inputs = dict(inputs or {})
+        self.rng = random.Random(seed)
+        self.tries, self.max_duration = tries, max_duration
+        self.n_iterations, self.random_order = iterations, random_order
+
+    def choice(self, n, node, env):
+        order = list(range(1, n + 1))
+        if self.random_order:
+            self.rng.shuffle(order)
+        return order
+
+    def value(self, var, env):
+        out = [self.inputs[var]] if var in self.inputs else []
+        out.append(Fraction(0))
+        out += [Fraction(round(self.rng.uniform(-10, 10), 3)) for _ in range(self.tries)]
+        return out
+
+    def duration(self, ode, env, last):
+        return self.max_duration
+
+    def iterations(self, loop):
+        return self.n_iterations
+
+
+class Given(Decisions):
+    """Replays recorded decisions in order; once they run out, falls back to
+    ``Decisions`` defaults (alternatives in order, ODEs to their domain's end)."""
+
+    def __init__(self, decisions: Iterable[tuple], fallback: Decisions = None):
+        self.queue = list(decisions)
+        self.fallback = fallback or Decisions()
+
+    def _next(self, kind):
+        if self.queue and self.queue[0][0] == kind:
+            return self.queue.pop(0)
+        if self.queue:
+            raise NotSimulable(f"replay expected a {self.queue[0][0]} decision, "
+                               f"the program has a {kind}")
+        return None
+
+    def choice(self, n, node, env):
+        d = self._next("choice")
+        return (d[1],) if d else self.fallback.choice(n, node, env)
+
+    def value(self, var, env):
+        d = self._next("any")
+        return (d[2],) if d else self.fallback.value(var, env)
+
+    def duration(self, ode, env, last):
+        d = self._next("ode")
+        if d is None:
+            return self.fallback.duration(ode, env, last)
+        return d[1]
+
+    def iterations(self, loop):
+        return self.fallback.iterations(loop)
+
+
+# ------------------------------------------------------------- executor
+@dataclass
+class _Run:
+    env: Dict[str, object]
+    time: float
+    points: Tuple[Point, ...]
+    decisions: Tuple[tuple, ...]
+    flows: Tuple[FlowRecord, ...]
+
+    def then(self, env=None, point: Point = None, decision=None, flow=None, points=(),
+             time=None) -> "_Run":
+        pts = self.points + ((point,) if point else ()) + tuple(points)
+        return _Run(dict(self.env) if env is None else env,
+                    self.time if time is None else time, pts,
+                    self.decisions + ((decision,) if decision else ()),
+                    self.flows + ((flow,) if flow else ()))
+
+
+def _flatten(a: ir.Choice) -> List[ir.Program]:
+    alts = []
+    while isinstance(a, ir.Choice):
+        alts.append(a.left)
+        a = a.right
+    return alts + [a]
+
+
+def _scalar(v):
+    """Keep exact values exact; numpy scalars become floats."""
+    if isinstance(v, (Fraction, int)):
+        return Fraction(v)
+    return float(v)
+
+
+def _value(t: ir.Term, env):
+    """A term's value: exact while everything is rational, else a float."""
+    if all(isinstance(v, Fraction) for v in env.values()):
+        try:
+            return arith.rterm(t, env) if _exact_ok(t) else _scalar(fterm(t, env))
+        except arith.NotRigorous:
+            pass
+    return _scalar(fterm(t, env))
+
+
+def _exact_ok(t) -> bool:
+    from ..frontend.walk import nodes
+    return not any(isinstance(n, ir.FuncApp) for n in nodes(t))
+
+
+DOMAIN_TOL = 1e-9     # relative slack on float domain checks (see arith.fformula)
+
+
+def _holds(f: ir.Formula, env, tol: float = 0.0) -> bool:
+    if all(isinstance(v, Fraction) for v in env.values()):
+        try:
+            r = arith.rformula(f, env)
+            if r is not None:
+                return r
+        except arith.NotRigorous:
+            pass
+    return bool(fformula(f, {k: float(v) for k, v in env.items()}, tol))
+
+
+class Simulator:
+    """Executes programs of one model (its constants fixed in ``constants``)."""
+
+    def __init__(self, decisions: Decisions, horizon: float = 10.0):
+        self.decisions = decisions
+        self.horizon = horizon
+        self.iteration = 0
+
+    # the continuation-passing executor: yields every way ``todo`` can run
+    def _exec(self, todo: tuple, run: _Run, last: bool):
+        if not todo:
+            yield run
+            return
+        a, rest = todo[0], todo[1:]
+        here_last = last and not rest
+        if isinstance(a, ir.Assign):
+            env = dict(run.env)
+            env[a.var] = _value(a.term, run.env)
+            yield from self._exec(rest, run.then(env, self._point(run, env, a, here_last)), last)
+        elif isinstance(a, ir.AssignAny):
+            for v in self.decisions.value(a.var, run.env):
+                env = dict(run.env)
+                env[a.var] = _scalar(v)
+                yield from self._exec(rest, run.then(env, self._point(run, env, a, here_last),
+                                                     ("any", a.var, env[a.var])), last)
+        elif isinstance(a, ir.Test):
+            if _holds(a.cond, run.env):
+                yield from self._exec(rest, run, last)
+        elif isinstance(a, ir.Seq):
+            yield from self._exec((a.first, a.second) + rest, run, last)
+        elif isinstance(a, ir.Choice):
+            alts = _flatten(a)
+            for k in self.decisions.choice(len(alts), a, run.env):
+                yield from self._exec((alts[k - 1],) + rest, run.then(decision=("choice", k)),
+                                      last)
+        elif isinstance(a, ir.Loop):
+            n = self.decisions.iterations(a)
+            yield from self._exec((a.body,) * n + rest, run, last)
+        elif isinstance(a, ir.ODE):
+            dur = self.decisions.duration(a, run.env, here_last)
+            flown = self._flow(a, run, dur, here_last)
+            if flown is not None:
+                yield from self._exec(rest, flown, last)
+        else:
+            raise NotSimulable(f"cannot simulate {type(a).__name__}")
+
+    def _point(self, run, env, a, end):
+        label = printer.program(a).rstrip(";") if not isinstance(a, ir.ODE) else "flow"
+        return Point(run.time, tuple(sorted(env.items())), label, end, self.iteration)
+
+    def _flow(self, a: ir.ODE, run: _Run, duration, last: bool) -> Optional[_Run]:
+        env = run.env
+        xs = [x for x, _ in a.eqs]
+        dom = a.domain if a.domain is not None else ir.TrueF()
+        if not _holds(dom, env, DOMAIN_TOL):
+            return None                       # an ODE whose domain is false has no run
+        ins = inputs_of(a)
+        for n in ins:
+            if n not in env:
+                raise NotSimulable(f"no value for {n}")
+        exact_in = {n: env[n] if isinstance(env[n], Fraction) else Fraction(repr(float(env[n])))
+                    for n in ins}
+        if not defined(a, exact_in):
+            return None                       # x/0 on the right: no run
+        cf = closed_form(a, exact_in)
+        horizon = float(duration) if duration is not None else self.horizon
+        start = {x: env[x] for x in xs}
+        flow = cf if cf is not None else NumericFlow(a, exact_in, start, horizon)
+        kind = cf.kind if cf is not None else "numeric"
+        fenv = {k: float(v) for k, v in env.items()}
+
+        def dom_at(ts):
+            vals = flow.at(ts, start)
+            e = dict(fenv)
+            e.update(vals)
+            return np.broadcast_to(np.asarray(fformula(dom, e, DOMAIN_TOL), dtype=bool),
+                                   np.shape(ts))
+
+        limit = horizon if cf is not None else min(horizon, flow.end)
+        ts = np.linspace(0.0, limit, SAMPLES + 1)
+        inside = dom_at(ts)
+        stop = "duration" if duration is not None else "horizon"
+        end = limit
+        if not inside.all():
+            k = int(np.argmin(inside))       # first sample outside (sample 0 is inside)
+            lo, hi = ts[k - 1], ts[k]
+            for _ in range(60):
+                mid = (lo + hi) / 2
+                if dom_at(np.array([mid]))[0]:
+                    lo = mid
+                else:
+                    hi = mid
+            end, stop = lo, "domain"
+        if cf is None and flow.end < horizon and stop != "domain":
+            stop = "horizon"
+        plot_ts = np.unique(np.concatenate([np.linspace(0.0, end, PLOT_POINTS), [end]]))
+        vals = flow.at(plot_ts, start)
+        index = len(run.flows)
+        pts = []
+        for i, t in enumerate(plot_ts):
+            e = dict(fenv)
+            e.update({x: float(vals[x][i]) for x in xs})
+            pts.append(Point(run.time + float(t), tuple(sorted(e.items())), "flow",
+                             last, self.iteration, index))
+        new_env = dict(fenv)
+        new_env.update({x: float(vals[x][-1]) for x in xs})
+        if end == 0.0:
+            new_env = dict(env)              # a flow of duration 0 changes nothing
+        rec = FlowRecord(a, tuple(sorted(env.items())), float(end), kind, stop, self.iteration)
+        return run.then(new_env, points=pts, decision=("ode", float(end)), flow=rec,
+                        time=run.time + float(end))
+
+    def run(self, program: ir.Program, env: Dict[str, object], iterations: int = 1) -> Trace:
+        """Run ``program``; a loop at its top runs ``iterations`` times, each
+        iteration on its own (no backtracking into earlier iterations)."""
+        env = {k: _scalar(v) for k, v in env.items()}
+        run = _Run(env, 0.0, (Point(0.0, tuple(sorted(env.items())), "initial state", True),),
+                   (), ())
+        body, n = (program.body, iterations) if isinstance(program, ir.Loop) else (program, 1)
+        done = 0
+        for i in range(n):
+            self.iteration = i + 1
+            nxt = next(self._exec((body,), run, True), None)
+            if nxt is None:
+                return Trace(run.points, run.decisions, run.flows, "blocked", done,
+                             f"iteration {i + 1}: no alternative passes its tests")
+            run = nxt
+            done += 1
+        return Trace(run.points, run.decisions, run.flows, "completed", done)
+
+
+# -------------------------------------------------------------- models
+def problem_parts(problem: ir.Formula):
+    """``A1 -> A2 -> [program] P`` as (assumptions, program, post), or None."""
+    assumptions = []
+    f = problem
+    while isinstance(f, ir.Imply):
+        assumptions.append(f.left)
+        f = f.right
+    if not isinstance(f, ir.Box):
+        return None
+    return conj(assumptions), f.program, f.body
+
+
+def simulate(model, values: Dict[str, object], decisions: Decisions = None,
+             iterations: int = 10, horizon: float = 10.0) -> Trace:
+    """Run a model's Problem program from ``values`` (constants and the
+    initial state)."""
+    parts = problem_parts(model.problem)
+    if parts is None:
+        raise NotSimulable("the Problem is not of the form assumptions -> [program] post")
+    _, program, _ = parts
+    sim = Simulator(decisions or Policy(iterations=iterations), horizon)
+    return sim.run(program, values, iterations)
