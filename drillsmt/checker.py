@@ -11,8 +11,12 @@ only read the results.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import threading
 import time
+import warnings
 from dataclasses import replace
 from fractions import Fraction
 from typing import Dict, List, Optional, Tuple
@@ -49,26 +53,33 @@ def read_text(path: str) -> str:
                              f"byte 0x{data[e.start]:02x}") from None
 
 
-def check_file(path: str, timeout: float = DEFAULT_TIMEOUT) -> List[EntryResult]:
+def check_file(path: str, timeout: float = DEFAULT_TIMEOUT,
+               explain: bool = False) -> List[EntryResult]:
+    """Check every entry of the archive at ``path``. ``explain`` also lets
+    the replay of failed obligations integrate flows numerically where they
+    have no closed form: that classifies more failures for a report but
+    can never refute (only exact and interval re-checks do), so plain
+    ``check`` skips it and stays fast."""
     t0 = time.perf_counter()
     try:
         text = read_text(path)
         archive = parse_archive(text, path)
     except DrillsmtError as e:
         return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
-    return [check_entry(path, text, archive, e, timeout) for e in archive.entries]
+    return [check_entry(path, text, archive, e, timeout, explain) for e in archive.entries]
 
 
-def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEOUT):
+def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEOUT,
+               explain: bool = False):
     try:
         archive = parse_archive(text, file)
     except DrillsmtError as e:
         return [EntryResult(file, "", Verdict.ERROR, 0.0, str(e))]
-    return [check_entry(file, text, archive, e, timeout) for e in archive.entries]
+    return [check_entry(file, text, archive, e, timeout, explain) for e in archive.entries]
 
 
 def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
-                timeout: float = DEFAULT_TIMEOUT) -> EntryResult:
+                timeout: float = DEFAULT_TIMEOUT, explain: bool = False) -> EntryResult:
     t0 = time.perf_counter()
     try:
         model = elaborate(entry, file, text, archive.shared_definitions)
@@ -103,7 +114,7 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         for ob, res in zip(needed, solve_all(needed, timeout, session)):
             solved[ob.id] = res
     return _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
-                   model.constants)
+                   model.constants, explain)
 
 
 class _Pool:
@@ -250,7 +261,8 @@ MAX_REPLAYS = 6        # invalid obligations replayed per entry, in order
 
 
 def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
-            seconds: float, source_names=frozenset(), constants=frozenset()) -> EntryResult:
+            seconds: float, source_names=frozenset(), constants=frozenset(),
+            explain: bool = False) -> EntryResult:
     counts: Dict[str, int] = {}
     for n in notes:
         counts[n] = counts.get(n, 0) + 1
@@ -261,6 +273,7 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     bad = [r for r in live if r.status in ("invalid", "failed")]
     unknown = [r for r in live if r.status == "unknown"]
     replays = {}
+    _Budget.spent = 0.0
 
     def cex_of(r, genuine, why):
         rep = replays.get(r.obligation.id)
@@ -276,7 +289,7 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     for r in invalid:
         genuine, why = confirm(r)
         if genuine:
-            replays[r.obligation.id] = _replay(r, constants, exact_path=True)
+            replays[r.obligation.id] = _replay(r, constants, explain)
             return EntryResult(file, name, Verdict.REFUTED, seconds,
                                f"refuted: {r.obligation.rule} on {r.obligation.branch} has a "
                                f"real counterexample ({why})", tuple(results),
@@ -285,13 +298,21 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     # initial state that breaks the postcondition, re-checked rigorously,
     # refutes the Problem even where the proof used cuts.
     for r in invalid[:MAX_REPLAYS]:
-        rep = replays[r.obligation.id] = _replay(r, constants)
+        rep = replays[r.obligation.id] = _replay(r, constants, explain)
         if rep is not None and rep.classification == "genuine counterexample" and rep.confirmed:
             return EntryResult(file, name, Verdict.REFUTED, seconds,
                                f"refuted: replaying {r.obligation.id} {r.obligation.rule} on "
                                f"{r.obligation.branch} with the true dynamics gives a real "
                                f"counterexample: {rep.explanation}", tuple(results),
                                cex_of(r, True, rep.explanation), tuple(notes))
+    for r, rep in _other_models(invalid[:MAX_REPLAYS], replays, constants, explain):
+        if rep.classification == "genuine counterexample" and rep.confirmed:
+            replays[r.obligation.id] = rep
+            return EntryResult(file, name, Verdict.REFUTED, seconds,
+                               f"refuted: replaying another model of {r.obligation.id} "
+                               f"{r.obligation.rule} on {r.obligation.branch} with the true "
+                               f"dynamics gives a real counterexample: {rep.explanation}",
+                               tuple(results), cex_of(r, True, rep.explanation), tuple(notes))
     if bad:
         first = next((r for r in bad if r.status == "invalid"), bad[0])
         cex = None
@@ -313,17 +334,97 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                        tuple(notes))
 
 
-def _replay(r: ObligationResult, constants, exact_path: bool = False):
+def _failure_modes(goal) -> list:
+    """Formulas each of which implies that ``goal`` fails, one per way it
+    can fail: a conjunct, or one side of an equation. The solver picks one
+    way; the true run may break the property only on another."""
+    if isinstance(goal, ir.And):
+        return _failure_modes(goal.left) + _failure_modes(goal.right)
+    if isinstance(goal, ir.Cmp) and goal.op == "=":
+        return [ir.Cmp("<", goal.left, goal.right), ir.Cmp(">", goal.left, goal.right)]
+    return [ir.Not(goal)]
+
+
+MAX_OTHER_MODELS = 8
+
+
+def _other_models(invalid, replays, constants, explain):
+    """For obligations whose replay found no real counterexample, ask for a
+    model of each other failure mode and replay that (a few queries at most)."""
+    asked = 0
+    for r in invalid:
+        rep = replays.get(r.obligation.id)
+        if rep is None or rep.classification == "not replayed" or r.obligation.goal is None:
+            continue
+        modes = _failure_modes(r.obligation.goal)
+        if len(modes) < 2:
+            continue
+        for mode in modes:
+            if asked >= MAX_OTHER_MODELS or _Budget.spent >= REPLAY_BUDGET:
+                return
+            asked += 1
+            t0 = time.perf_counter()
+            res = z3backend.check_valid(r.obligation.hypotheses, ir.Not(mode), 1.0)
+            _Budget.spent += time.perf_counter() - t0
+            if res.status != "invalid" or res.approximate or not res.model:
+                continue
+            other = replace(r, model=res.model)
+            rep2 = _replay(other, constants, explain)
+            if rep2 is not None:
+                yield other, rep2
+
+
+REPLAY_SECONDS = 2.0      # per replay; sympy and scipy can take long on hard flows
+REPLAY_BUDGET = 6.0       # per entry
+
+
+class _ReplayTimeout(Exception):
+    pass
+
+
+class _Budget:
+    spent = 0.0
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float):
+    """SIGALRM-based limit (main thread only; elsewhere no limit)."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "SIGALRM"):
+        yield
+        return
+
+    def _alarm(signum, frame):
+        raise _ReplayTimeout()
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def _replay(r: ObligationResult, constants, explain: bool = False):
     """The replay of an invalid obligation, or None where it cannot run.
     A failure inside the simulator never changes a verdict: it only loses
     the replay."""
     from .dynamics import replay as rp
     if r.approximate or not r.model:
         return None
+    if _Budget.spent >= REPLAY_BUDGET:
+        return rp.Replayed(rp.NONE, f"not replayed: this entry's replay budget "
+                                    f"({REPLAY_BUDGET:g} s) is spent")
+    t0 = time.perf_counter()
     try:
-        return rp.replay(r.obligation, r.model, constants)
+        with _time_limit(REPLAY_SECONDS), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return rp.replay(r.obligation, r.model, constants, numeric=explain)
+    except _ReplayTimeout:
+        return rp.Replayed(rp.NONE, f"replay stopped after {REPLAY_SECONDS:g} s")
     except Exception as e:     # a simulator bug must not turn into a verdict
         return rp.Replayed(rp.NONE, f"replay failed: {type(e).__name__}: {e}")
+    finally:
+        _Budget.spent += time.perf_counter() - t0
 
 
 def _initial(model, source_names) -> tuple:

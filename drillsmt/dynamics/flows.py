@@ -22,6 +22,7 @@ per ODE and input values.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Callable, Dict, Optional, Tuple
@@ -154,6 +155,9 @@ def _solve(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm]:
     return ClosedForm(tuple((x, solved[x]) for x in xs), kind, fn)
 
 
+NUMERIC_SECONDS = 0.5     # a stiff or exploding flow is given up, not waited for
+
+
 class NumericFlow:
     """A flow integrated by scipy on [0, horizon], with dense output."""
     kind = "numeric"
@@ -168,13 +172,17 @@ class NumericFlow:
         exprs = [sympy.sympify(to_sympy(rhs)).subs(sub) for _, rhs in ode.eqs]
         f = sympy.lambdify([TIME] + sym, exprs, modules="numpy")
 
+        deadline = time.perf_counter() + NUMERIC_SECONDS
+
         def rhs(t, y):
-            return np.asarray(np.broadcast_arrays(*f(t, *y)), dtype=float).ravel()[:len(y)] \
-                if len(y) == 1 else np.array([float(v) for v in f(t, *y)])
+            if time.perf_counter() > deadline:
+                raise NotSimulable(f"numerical integration took over {NUMERIC_SECONDS:g} s")
+            with np.errstate(all="ignore"):
+                return np.array([float(v) for v in f(t, *y)])
 
         y0 = [float(start[x]) for x in self.names]
-        self.sol = solve_ivp(rhs, (0.0, float(horizon)), y0, method="DOP853", dense_output=True,
-                             rtol=1e-10, atol=1e-12)
+        self.sol = solve_ivp(rhs, (0.0, float(horizon)), y0, method="LSODA", dense_output=True,
+                             rtol=1e-9, atol=1e-12)
         self.end = float(self.sol.t[-1])      # < horizon if the integrator gave up (blow-up)
 
     def at(self, ts, start=None) -> Dict[str, np.ndarray]:

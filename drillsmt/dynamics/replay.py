@@ -42,7 +42,7 @@ from ..frontend.walk import conjuncts, free_symbols
 from ..logic.lie import NotDifferentiable, from_sympy
 from ..logic.obligations import Obligation
 from . import arith
-from .arith import NotRigorous, NotSimulable, fformula, rformula, rsympy
+from .arith import NotRigorous, NotSimulable, fformula, rcmp, rformula, rsympy
 from .flows import TIME, closed_form, inputs_of
 from .simulate import DOMAIN_TOL, Decisions, Given, Point, Simulator, Trace
 
@@ -113,9 +113,26 @@ def _failing_conjunct(f: ir.Formula, env) -> str:
     return printer.formula(f)
 
 
+_RANK = {GENUINE: 3, STEP: 2, WEAK: 1, NONE: 0}
+
+
 def replay(ob: Obligation, model: Tuple[Tuple[str, object], ...], constants,
-           horizon: float = 10.0) -> Replayed:
-    """Replay ``ob`` from its solver ``model`` (name -> Value) and classify."""
+           horizon: float = 10.0, numeric: bool = True) -> Replayed:
+    """Replay ``ob`` from its solver ``model`` (name -> Value) and classify.
+
+    For an obligation about a state along an ODE, that state is tried as a
+    start too (the loop body re-run from it): the solver's model says
+    most about that state, and a run from it that satisfies the Problem's
+    assumptions is as real as any."""
+    first = _replay(ob, model, constants, horizon, False, numeric)
+    if first.classification == GENUINE or ob.replay is None or not ob.replay.flow_state:
+        return first
+    second = _replay(ob, model, constants, horizon, True, numeric)
+    return second if _RANK[second.classification] > _RANK[first.classification] else first
+
+
+def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
+            numeric: bool) -> Replayed:
     rec = ob.replay
     if rec is None:
         why = {"loop init": "an init obligation: the assumptions do not imply the invariant",
@@ -136,6 +153,11 @@ def replay(ob: Obligation, model: Tuple[Tuple[str, object], ...], constants,
             defaults.append(c)
     for x, sym in rec.start:
         env[x] = values.get(sym, Fraction(0))
+    if from_flow:
+        for x, sym in rec.flow_state:
+            if sym not in values:
+                return Replayed(NONE, "the model leaves the state along the flow open")
+            env[x] = values[sym]
     checks = [f for f in (rec.invariant, rec.post) if f is not None]
     for f in checks + ([rec.assumptions] if rec.assumptions is not None else []):
         for x in free_symbols(f):
@@ -146,7 +168,7 @@ def replay(ob: Obligation, model: Tuple[Tuple[str, object], ...], constants,
     start = tuple(sorted(env.items()))
     base = dict(start=start, defaults=tuple(defaults))
     try:
-        sim = Simulator(_ReplayDecisions(rec.decisions, values), span)
+        sim = Simulator(_ReplayDecisions(rec.decisions, values), span, numeric)
         trace = sim.run(rec.program, dict(env), 1)
     except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError) as e:
         return Replayed(NONE, f"the branch cannot be simulated: {e}", **base)
@@ -355,8 +377,33 @@ MAX_PIECES = 4000
 
 def _domain_intervals(cf, dom, env, tau):
     """Exponential flow: cover [0, tau] by pieces on each of which the
-    interval enclosure of the flow satisfies the domain for certain."""
-    xs = [x for x, _ in cf.exprs]
+    domain holds for certain. Each comparison ``L op R`` of the domain
+    becomes g(t) = L - R along the closed form; on a piece [a, b] g is
+    enclosed both directly and in mean-value form g(a) + [0, b-a]*g'([a, b]),
+    which decides a constraint the flow starts on (g(0) = 0, g' >= 0) where
+    the direct enclosure cannot."""
+    from ..frontend.walk import nodes
+    subst = {sympy.Symbol(x, real=True): e for x, e in cf.exprs}
+    atoms = {}
+    for n in nodes(dom):
+        if isinstance(n, ir.Cmp) and id(n) not in atoms:
+            g = sympy.sympify(arith.to_sympy(n.left) - arith.to_sympy(n.right)).xreplace(subst)
+            atoms[id(n)] = (n, g, sympy.diff(g, TIME))
+
+    def decide(a: Fraction, b: Fraction):
+        t_iv = iv.mpf([arith.to_interval(a).a, arith.to_interval(b).b])
+        at_piece, at_a = dict(env), dict(env)
+        at_piece[TIME.name], at_a[TIME.name] = t_iv, a
+        width = arith.to_interval(b - a)
+        signs = {}
+        for key, (n, g, dg) in atoms.items():
+            direct = rcmp(n.op, rsympy(g, at_piece), Fraction(0))
+            mvf = rcmp(n.op, arith.radd(rsympy(g, at_a),
+                                        arith.rmul(iv.mpf([0, width.b]), rsympy(dg, at_piece))),
+                       Fraction(0))
+            signs[key] = direct if direct is not None else mvf
+        return _with_atoms(dom, signs)
+
     todo = [(Fraction(0), tau)]
     pieces = 0
     while todo:
@@ -365,12 +412,7 @@ def _domain_intervals(cf, dom, env, tau):
         if pieces > MAX_PIECES:
             raise _Fail("could not show the domain on the whole flow within "
                         f"{MAX_PIECES} interval pieces")
-        t_iv = iv.mpf([arith.to_interval(lo).a, arith.to_interval(hi).b])
-        at = {x: env[x] for x in xs}
-        at[TIME.name] = t_iv
-        e = dict(env)
-        e.update({x: rsympy(ex, at) for x, ex in cf.exprs})
-        r = rformula(dom, e)
+        r = decide(lo, hi)
         if r is True:
             continue
         if r is False:             # outside for certain on this whole piece
@@ -379,3 +421,24 @@ def _domain_intervals(cf, dom, env, tau):
             raise _Fail("the domain is undecided at some time of the flow (touches its boundary)")
         mid = (lo + hi) / 2
         todo += [(mid, hi), (lo, mid)]
+
+
+def _with_atoms(f, signs):
+    """Three-valued truth of ``f`` given each comparison's value by identity."""
+    if isinstance(f, ir.Cmp):
+        return signs[id(f)]
+    if isinstance(f, ir.TrueF):
+        return True
+    if isinstance(f, ir.FalseF):
+        return False
+    if isinstance(f, ir.Not):
+        v = _with_atoms(f.arg, signs)
+        return None if v is None else not v
+    if isinstance(f, (ir.And, ir.Or, ir.Imply)):
+        a, b = _with_atoms(f.left, signs), _with_atoms(f.right, signs)
+        if isinstance(f, ir.Imply):
+            a = None if a is None else not a
+        if isinstance(f, ir.And):
+            return False if False in (a, b) else True if a is True and b is True else None
+        return True if True in (a, b) else False if a is False and b is False else None
+    raise NotRigorous(f"cannot decide a {type(f).__name__} in a domain")

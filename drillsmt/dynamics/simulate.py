@@ -238,8 +238,9 @@ def _holds(f: ir.Formula, env, tol: float = 0.0) -> bool:
 class Simulator:
     """Executes programs of one model (its constants fixed in ``constants``)."""
 
-    def __init__(self, decisions: Decisions, horizon: float = 10.0):
+    def __init__(self, decisions: Decisions, horizon: float = 10.0, numeric: bool = True):
         self.decisions = decisions
+        self.numeric = numeric
         self.horizon = horizon
         self.iteration = 0
 
@@ -300,6 +301,8 @@ class Simulator:
         if not defined(a, exact_in):
             return None                       # x/0 on the right: no run
         cf = closed_form(a, exact_in)
+        if cf is None and not self.numeric:
+            raise NotSimulable("the flow has no closed form (numerical replay: use --report)")
         horizon = float(duration) if duration is not None else self.horizon
         start = {x: env[x] for x in xs}
         flow = cf if cf is not None else NumericFlow(a, exact_in, start, horizon)

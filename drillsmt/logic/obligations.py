@@ -44,6 +44,9 @@ class Replay:
     invariant: Optional[ir.Formula]         # what one run must keep (the loop invariant)
     post: Optional[ir.Formula]              # the Problem's postcondition
     assumptions: Optional[ir.Formula]       # None: the start is not an initial state
+    # for an obligation about a state along an ODE (dI, dW): the symbols of
+    # that state; the replay also tries it as a start
+    flow_state: Tuple[Tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)

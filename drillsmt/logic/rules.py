@@ -321,6 +321,8 @@ class ObligationGenerator:
         # then instantiated: a Lie derivative commutes with substituting
         # values for the symbols the ODE does not change (the store's old
         # versions, and old(x) placeholders).
+        if st.replay is not None:
+            st = replace(st, replay=replace(st.replay, flow_state=tuple(sorted(evolving.items()))))
         ghosts = {_old_name(x): env.get(x, ir.Var(x)) for x in free_symbols(a)}
         at_start = {**env, **ghosts}
         along = {**env_f, **ghosts}
