@@ -33,6 +33,7 @@ from .logic.rules import generate
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
 
 DEFAULT_TIMEOUT = 10.0
+SEARCH_SECONDS = 3.0      # per entry, for the falsification search near failed models
 
 
 def read_text(path: str) -> str:
@@ -53,33 +54,37 @@ def read_text(path: str) -> str:
                              f"byte 0x{data[e.start]:02x}") from None
 
 
-def check_file(path: str, timeout: float = DEFAULT_TIMEOUT,
-               explain: bool = False) -> List[EntryResult]:
+def check_file(path: str, timeout: float = DEFAULT_TIMEOUT, explain: bool = False,
+               search: float = SEARCH_SECONDS) -> List[EntryResult]:
     """Check every entry of the archive at ``path``. ``explain`` also lets
     the replay of failed obligations integrate flows numerically where they
     have no closed form: that classifies more failures for a report but
     can never refute (only exact and interval re-checks do), so plain
-    ``check`` skips it and stays fast."""
+    ``check`` skips it and stays fast. ``search``: seconds per entry for the
+    falsification search near the solver's models (0: none)."""
     t0 = time.perf_counter()
     try:
         text = read_text(path)
         archive = parse_archive(text, path)
     except DrillsmtError as e:
         return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
-    return [check_entry(path, text, archive, e, timeout, explain) for e in archive.entries]
+    return [check_entry(path, text, archive, e, timeout, explain, search)
+            for e in archive.entries]
 
 
 def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEOUT,
-               explain: bool = False):
+               explain: bool = False, search: float = SEARCH_SECONDS):
     try:
         archive = parse_archive(text, file)
     except DrillsmtError as e:
         return [EntryResult(file, "", Verdict.ERROR, 0.0, str(e))]
-    return [check_entry(file, text, archive, e, timeout, explain) for e in archive.entries]
+    return [check_entry(file, text, archive, e, timeout, explain, search)
+            for e in archive.entries]
 
 
 def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
-                timeout: float = DEFAULT_TIMEOUT, explain: bool = False) -> EntryResult:
+                timeout: float = DEFAULT_TIMEOUT, explain: bool = False,
+                search: float = SEARCH_SECONDS) -> EntryResult:
     t0 = time.perf_counter()
     try:
         model = elaborate(entry, file, text, archive.shared_definitions)
@@ -113,8 +118,9 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
             break
         for ob, res in zip(needed, solve_all(needed, timeout, session)):
             solved[ob.id] = res
-    return _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
-                   model.constants, explain)
+    decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
+                      model.constants, explain, search)
+    return replace(decided, seconds=time.perf_counter() - t0)   # with replays and search
 
 
 class _Pool:
@@ -262,7 +268,7 @@ MAX_REPLAYS = 6        # invalid obligations replayed per entry, in order
 
 def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
             seconds: float, source_names=frozenset(), constants=frozenset(),
-            explain: bool = False) -> EntryResult:
+            explain: bool = False, search: float = SEARCH_SECONDS) -> EntryResult:
     counts: Dict[str, int] = {}
     for n in notes:
         counts[n] = counts.get(n, 0) + 1
@@ -313,6 +319,14 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                                f"{r.obligation.rule} on {r.obligation.branch} with the true "
                                f"dynamics gives a real counterexample: {rep.explanation}",
                                tuple(results), cex_of(r, True, rep.explanation), tuple(notes))
+    for r, rep in _searched(invalid, replays, constants, explain, search):
+        if rep.classification == "genuine counterexample" and rep.confirmed:
+            replays[r.obligation.id] = rep
+            return EntryResult(file, name, Verdict.REFUTED, seconds,
+                               f"refuted: a search near the solver's model of {r.obligation.id} "
+                               f"{r.obligation.rule} on {r.obligation.branch} found a real "
+                               f"counterexample: {rep.explanation}",
+                               tuple(results), cex_of(r, True, rep.explanation), tuple(notes))
     if bad:
         first = next((r for r in bad if r.status == "invalid"), bad[0])
         cex = None
@@ -348,23 +362,42 @@ def _failure_modes(goal) -> list:
 MAX_OTHER_MODELS = 8
 
 
+def _initial_start(ob: Obligation):
+    """The Problem's assumptions about the obligation's start state, or None
+    where that start is not an initial state (a loop step's start is any
+    invariant state: asking for an initial one looks for a real run)."""
+    rec = ob.replay
+    if rec is None or rec.assumptions is None:
+        return None
+    return substitute(rec.assumptions, {x: ir.Var(sym) for x, sym in rec.start})
+
+
 def _other_models(invalid, replays, constants, explain):
-    """For obligations whose replay found no real counterexample, ask for a
-    model of each other failure mode and replay that (a few queries at most)."""
+    """For obligations whose replay found no real counterexample, ask for
+    other models and replay them (a few queries at most): first ones whose
+    start state is initial, for the whole failure and then for each way the
+    goal can fail (a conjunct, a side of an equation); then ones for each
+    way to fail from any start. The solver picks one model; the true run
+    may break the property only from another."""
     asked = 0
     for r in invalid:
         rep = replays.get(r.obligation.id)
         if rep is None or rep.classification == "not replayed" or r.obligation.goal is None:
             continue
-        modes = _failure_modes(r.obligation.goal)
-        if len(modes) < 2:
-            continue
-        for mode in modes:
+        goal = r.obligation.goal
+        modes = _failure_modes(goal)
+        init = _initial_start(r.obligation)
+        asks = []
+        if init is not None:
+            asks += [(init, ir.Not(goal))] + [(init, m) for m in modes if len(modes) > 1]
+        asks += [(None, m) for m in modes if len(modes) > 1]
+        for extra, mode in asks:
             if asked >= MAX_OTHER_MODELS or _Budget.spent >= REPLAY_BUDGET:
                 return
             asked += 1
             t0 = time.perf_counter()
-            res = z3backend.check_valid(r.obligation.hypotheses, ir.Not(mode), 1.0)
+            hyps = r.obligation.hypotheses + ((extra,) if extra is not None else ())
+            res = z3backend.check_valid(hyps, ir.Not(mode), 1.0)
             _Budget.spent += time.perf_counter() - t0
             if res.status != "invalid" or res.approximate or not res.model:
                 continue
@@ -372,6 +405,45 @@ def _other_models(invalid, replays, constants, explain):
             rep2 = _replay(other, constants, explain)
             if rep2 is not None:
                 yield other, rep2
+
+
+SEARCH_SLICES = (0.3, 1.0)  # seconds per branch in each round
+
+
+def _searched(invalid, replays, constants, explain, seconds):
+    """Search near the models of obligations whose replay found no real
+    counterexample (dynamics.search), one branch at a time in rounds of
+    growing slices; each candidate is replayed and re-checked rigorously."""
+    from .dynamics import search as sr
+    if seconds <= 0:
+        return
+    deadline = time.perf_counter() + seconds
+    todo, seen = [], set()
+    for r in invalid:
+        rep = replays.get(r.obligation.id)
+        rec = r.obligation.replay
+        if rep is None or rep.classification == "not replayed" or rec is None:
+            continue
+        key = (id(rec.program), tuple(d[:2] for d in rec.decisions if d[0] == "choice"))
+        if key not in seen:
+            seen.add(key)
+            todo.append(r)
+    for k, slice_ in enumerate(SEARCH_SLICES):
+        for r in todo:
+            left = deadline - time.perf_counter()
+            if left <= 0.05:
+                return
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    cand = sr.falsify(r.obligation, r.model, constants, min(slice_, left),
+                                      seed=sr.SEED + k)
+            except Exception:        # the search is advice: a bug in it decides nothing
+                cand = None
+            if cand is not None:
+                rep = _replay(replace(r, model=cand), constants, explain)
+                if rep is not None:
+                    yield replace(r, model=cand), rep
 
 
 REPLAY_SECONDS = 2.0      # per replay; sympy and scipy can take long on hard flows

@@ -11,13 +11,19 @@ change (constants, inputs such as u and wob) have values:
   ``w' = (u - friction - c*w)/Jr``. Every closed form is verified by
   differentiating it back (sympy must simplify the residual to exactly 0
   and the value at t = 0 to x0); one that does not verify is not used.
-- *numeric*: otherwise scipy's ``solve_ivp`` (DOP853, tight tolerances)
-  with dense output. A numeric flow can draw a plot but never confirm a
+- *numeric*: otherwise scipy's ``solve_ivp`` (LSODA, tight tolerances,
+  a deadline) with dense output. A numeric flow can draw a plot but never confirm a
   counterexample.
 
 The initial values stay symbolic (named as the variables themselves), so one
 solution serves every start state with the same inputs; solutions are cached
 per ODE and input values.
+
+``parametric`` solves once with the inputs symbolic too, for searches that
+run thousands of float simulations with changing constants. Its formula
+is the generic one (it may divide by a coefficient that is zero for some
+inputs, giving inf or nan there): it serves float search only, never a
+verdict; a candidate it finds is re-run with ``closed_form``.
 """
 
 from __future__ import annotations
@@ -98,7 +104,6 @@ def defined(ode: ir.ODE, values: Dict[str, object]) -> bool:
 
 
 def _solve(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm]:
-    xs = [x for x, _ in ode.eqs]
     if not defined(ode, values):
         return None
     sub = {sympy.Symbol(n, real=True): sympy.Rational(v.numerator, v.denominator)
@@ -109,9 +114,26 @@ def _solve(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm]:
         return None
     if any(e.has(sympy.zoo, sympy.nan, sympy.oo) for e in field.values()):
         return None
+    solved = _triangular(field, [x for x, _ in ode.eqs], False)
+    if solved is None:
+        return None
+    xs = [x for x, _ in ode.eqs]
+    kind = "exponential" if any(e.has(sympy.exp) for e in solved.values()) else "polynomial"
+    fn = sympy.lambdify([TIME] + [sympy.Symbol(x, real=True) for x in xs],
+                        [solved[x] for x in xs], modules="numpy")
+    return ClosedForm(tuple((x, solved[x]) for x in xs), kind, fn)
+
+
+def _triangular(field, xs, symbolic: bool):
+    """Solve ``x' = field[x]`` for a triangular system, each equation linear
+    in its own variable with a coefficient free of the state; verified by
+    differentiating back. ``symbolic``: the coefficients may hold input
+    symbols (integrated for the generic case). None where not solvable."""
     sym = {x: sympy.Symbol(x, real=True) for x in xs}
+    state = set(sym.values())
     solved: Dict[str, object] = {}
     pending = list(xs)
+    conds = {"conds": "none"} if symbolic else {}
     while pending:
         for x in pending:
             e = field[x]
@@ -125,15 +147,16 @@ def _solve(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm]:
             if poly.degree() > 1:
                 return None
             a = poly.coeff_monomial(sym[x]) if poly.degree() == 1 else sympy.Integer(0)
-            if a.free_symbols:                 # coefficient depends on the state
-                return None
+            if a.free_symbols & state or (a.free_symbols and not symbolic):
+                return None                    # coefficient depends on the state
             g = (e - a * sym[x]).subs({sym[y]: solved[y] for y in others})
             g_s = sympy.expand(g.subs(TIME, _S))
             if a == 0:
-                integral = sympy.integrate(g_s, (_S, 0, TIME))
+                integral = sympy.integrate(g_s, (_S, 0, TIME), **conds)
                 sol = sym[x] + integral
             else:
-                integral = sympy.integrate(sympy.expand(sympy.exp(-a * _S) * g_s), (_S, 0, TIME))
+                integral = sympy.integrate(sympy.expand(sympy.exp(-a * _S) * g_s),
+                                           (_S, 0, TIME), **conds)
                 sol = sympy.exp(a * TIME) * (sym[x] + integral)
             if integral.has(sympy.Integral) or integral.has(sympy.Piecewise):
                 return None
@@ -150,9 +173,62 @@ def _solve(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm]:
             return None
         if sympy.simplify(solved[x].subs(TIME, 0) - sym[x]) != 0:
             return None
-    kind = "exponential" if any(e.has(sympy.exp) for e in solved.values()) else "polynomial"
-    fn = sympy.lambdify([TIME] + [sym[x] for x in xs], [solved[x] for x in xs], modules="numpy")
-    return ClosedForm(tuple((x, solved[x]) for x in xs), kind, fn)
+    return solved
+
+
+@dataclass(frozen=True)
+class ParametricForm:
+    """x(t) in ``TIME``, the initial values and the inputs, for float search."""
+    names: Tuple[str, ...]
+    inputs: Tuple[str, ...]
+    kind: str
+    fn: Callable                   # (t array, *initial values, *inputs) -> tuple of arrays
+
+    def bind(self, values: Dict[str, float]) -> "_Bound":
+        return _Bound(self, tuple(float(values[n]) for n in self.inputs))
+
+
+@dataclass(frozen=True)
+class _Bound:
+    form: ParametricForm
+    args: Tuple[float, ...]
+
+    @property
+    def kind(self) -> str:
+        return self.form.kind
+
+    def at(self, ts, start: Dict[str, float]) -> Dict[str, np.ndarray]:
+        ts = np.asarray(ts, dtype=float)
+        with np.errstate(all="ignore"):
+            vals = self.form.fn(ts, *[float(start[x]) for x in self.form.names], *self.args)
+        return {x: np.broadcast_to(np.asarray(v, dtype=float), np.shape(ts)).copy()
+                for x, v in zip(self.form.names, vals)}
+
+
+_PARAMETRIC: Dict[int, Tuple[ir.ODE, Optional[ParametricForm]]] = {}
+
+
+def parametric(ode: ir.ODE) -> Optional[ParametricForm]:
+    """The closed form of ``ode`` with its inputs symbolic (cached), or None."""
+    hit = _PARAMETRIC.get(id(ode))
+    if hit is None or hit[0] is not ode:
+        form = None
+        try:
+            field = {x: sympy.sympify(to_sympy(rhs)) for x, rhs in ode.eqs}
+            xs = [x for x, _ in ode.eqs]
+            solved = _triangular(field, xs, True)
+            if solved is not None:
+                ins = inputs_of(ode)
+                kind = ("exponential" if any(e.has(sympy.exp) for e in solved.values())
+                        else "polynomial")
+                fn = sympy.lambdify([TIME] + [sympy.Symbol(x, real=True) for x in xs]
+                                    + [sympy.Symbol(n, real=True) for n in ins],
+                                    [solved[x] for x in xs], modules="numpy")
+                form = ParametricForm(tuple(xs), ins, kind, fn)
+        except (NotSimulable, ZeroDivisionError, sympy.SympifyError, TypeError, ValueError):
+            form = None
+        hit = _PARAMETRIC[id(ode)] = (ode, form)
+    return hit[1]
 
 
 NUMERIC_SECONDS = 0.5     # a stiff or exploding flow is given up, not waited for

@@ -131,19 +131,12 @@ def replay(ob: Obligation, model: Tuple[Tuple[str, object], ...], constants,
     return second if _RANK[second.classification] > _RANK[first.classification] else first
 
 
-def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
-            numeric: bool) -> Replayed:
-    rec = ob.replay
-    if rec is None:
-        why = {"loop init": "an init obligation: the assumptions do not imply the invariant",
-               "loop use": "a use obligation: the invariant does not imply the postcondition"}
-        return Replayed(NONE, why.get(ob.rule, "this obligation has no branch to replay"))
-    values: Dict[str, Fraction] = {}
-    for name, v in model:
-        if v.rational is None:
-            return Replayed(NONE, f"the value of {name} is irrational; no exact replay")
-        values[name] = v.rational
-    env: Dict[str, Fraction] = {}
+def start_env(rec, values: Dict[str, object], constants, from_flow: bool = False):
+    """The state a replay starts from: the constants and the start variables
+    from the solver's ``values`` (symbol -> value); constants the model
+    leaves open are 1, other open names 0. Returns (env, defaulted
+    constants), or (None, ()) where ``from_flow`` and the flow state is open."""
+    env: Dict[str, object] = {}
     defaults = []
     for c in sorted(constants):
         if c in values:
@@ -156,17 +149,36 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
     if from_flow:
         for x, sym in rec.flow_state:
             if sym not in values:
-                return Replayed(NONE, "the model leaves the state along the flow open")
+                return None, ()
             env[x] = values[sym]
+    for f in (rec.invariant, rec.post, rec.assumptions):
+        if f is not None:
+            for x in sorted(free_symbols(f)):
+                env.setdefault(x, values.get(x, Fraction(0)))
+    return env, tuple(defaults)
+
+
+def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
+            numeric: bool) -> Replayed:
+    rec = ob.replay
+    if rec is None:
+        why = {"loop init": "an init obligation: the assumptions do not imply the invariant",
+               "loop use": "a use obligation: the invariant does not imply the postcondition"}
+        return Replayed(NONE, why.get(ob.rule, "this obligation has no branch to replay"))
+    values: Dict[str, Fraction] = {}
+    for name, v in model:
+        if v.rational is None:
+            return Replayed(NONE, f"the value of {name} is irrational; no exact replay")
+        values[name] = v.rational
+    env, defaults = start_env(rec, values, constants, from_flow)
+    if env is None:
+        return Replayed(NONE, "the model leaves the state along the flow open")
     checks = [f for f in (rec.invariant, rec.post) if f is not None]
-    for f in checks + ([rec.assumptions] if rec.assumptions is not None else []):
-        for x in free_symbols(f):
-            env.setdefault(x, values.get(x, Fraction(0)))
     known = [float(v) for d in rec.decisions if d[0] == "ode" and d[1] in values
              for v in (values[d[1]],)]
     span = max([horizon] + [2 * k for k in known])
     start = tuple(sorted(env.items()))
-    base = dict(start=start, defaults=tuple(defaults))
+    base = dict(start=start, defaults=defaults)
     try:
         sim = Simulator(_ReplayDecisions(rec.decisions, values), span, numeric)
         trace = sim.run(rec.program, dict(env), 1)
@@ -292,7 +304,7 @@ def _rigorous(program, env, decisions, f):
 def _show(v) -> str:
     if isinstance(v, Fraction):
         return str(v)
-    return f"[{iv.nstr(v.a, 17)}, {iv.nstr(v.b, 17)}]"
+    return iv.nstr(v, 17)          # "[lo, hi]", outward-rounded ends
 
 
 def _run(a, env, src: Given):

@@ -38,7 +38,7 @@ from ..frontend import ir, printer
 from ..frontend.walk import conj
 from . import arith
 from .arith import NotSimulable, fformula, fterm
-from .flows import NumericFlow, closed_form, defined, inputs_of
+from .flows import NumericFlow, closed_form, defined, inputs_of, parametric
 
 SAMPLES = 400          # samples per flow to locate the domain's end
 PLOT_POINTS = 120      # states recorded per flow
@@ -238,9 +238,13 @@ def _holds(f: ir.Formula, env, tol: float = 0.0) -> bool:
 class Simulator:
     """Executes programs of one model (its constants fixed in ``constants``)."""
 
-    def __init__(self, decisions: Decisions, horizon: float = 10.0, numeric: bool = True):
+    def __init__(self, decisions: Decisions, horizon: float = 10.0, numeric: bool = True,
+                 fast: bool = False):
         self.decisions = decisions
         self.numeric = numeric
+        # fast: float search only; flows from the parametric closed form,
+        # no exact arithmetic (a verdict never rests on a fast run)
+        self.fast = fast
         self.horizon = horizon
         self.iteration = 0
 
@@ -296,11 +300,18 @@ class Simulator:
         for n in ins:
             if n not in env:
                 raise NotSimulable(f"no value for {n}")
-        exact_in = {n: env[n] if isinstance(env[n], Fraction) else Fraction(repr(float(env[n])))
-                    for n in ins}
-        if not defined(a, exact_in):
-            return None                       # x/0 on the right: no run
-        cf = closed_form(a, exact_in)
+        pf = parametric(a) if self.fast else None
+        if pf is not None:
+            if not defined(a, {n: float(env[n]) for n in ins}):
+                return None
+            cf = pf.bind({n: env[n] for n in ins})
+            exact_in = {n: float(env[n]) for n in ins}
+        else:
+            exact_in = {n: env[n] if isinstance(env[n], Fraction)
+                        else Fraction(repr(float(env[n]))) for n in ins}
+            if not defined(a, exact_in):
+                return None                       # x/0 on the right: no run
+            cf = closed_form(a, exact_in)
         if cf is None and not self.numeric:
             raise NotSimulable("the flow has no closed form (numerical replay: use --report)")
         horizon = float(duration) if duration is not None else self.horizon

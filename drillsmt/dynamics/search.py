@@ -1,0 +1,169 @@
+"""Falsification: search near a solver's model for a real run that fails.
+
+A solver's model of a failed obligation is one point where the rule's
+premise fails; with cuts and invariants in the proof it is often not on a
+true run, and its replay keeps the property. A real counterexample may
+still lie close by: the same branch, other constants, another start state,
+other values for ``:= *``. This module looks for one by optimisation, as
+falsifiers of hybrid systems do (robustness-guided search): it maximises
+how badly the Problem's postcondition fails along the true run of the
+branch, penalised by how badly the start state misses the Problem's
+assumptions, with a seeded (1+1) evolution strategy in log-space around
+the model.
+
+Runs here are float-only (``Simulator(fast=True)``, the parametric closed
+form of each flow): this module decides nothing. What it returns is a
+candidate model, in rationals, that the caller replays with
+``replay.replay``, whose rigorous re-check alone can call it genuine.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from fractions import Fraction
+from typing import Dict, Optional
+
+import numpy as np
+
+from ..backends.z3backend import Value
+from ..frontend import ir
+from ..logic.obligations import Obligation
+from .arith import NotRigorous, NotSimulable, fterm
+from .replay import _ReplayDecisions, start_env
+from .simulate import Simulator
+
+SEED = 20261213
+PENALTY = 1e6           # a start state outside the assumptions scores below any run
+
+
+def robustness(f: ir.Formula, env) -> float:
+    """How far ``f`` is from failing (> 0 holds, < 0 fails), in the units of
+    its terms: the usual quantitative semantics (a comparison's difference,
+    min for and, max for or)."""
+    if isinstance(f, ir.TrueF):
+        return math.inf
+    if isinstance(f, ir.FalseF):
+        return -math.inf
+    if isinstance(f, ir.Cmp):
+        a, b = float(fterm(f.left, env)), float(fterm(f.right, env))
+        if f.op in ("<=", "<"):
+            return b - a
+        if f.op in (">=", ">"):
+            return a - b
+        if f.op == "=":
+            return -abs(a - b)
+        return abs(a - b)
+    if isinstance(f, ir.Not):
+        return -robustness(f.arg, env)
+    if isinstance(f, ir.And):
+        return min(robustness(f.left, env), robustness(f.right, env))
+    if isinstance(f, ir.Or):
+        return max(robustness(f.left, env), robustness(f.right, env))
+    if isinstance(f, ir.Imply):
+        return max(-robustness(f.left, env), robustness(f.right, env))
+    if isinstance(f, ir.Equiv):
+        a, b = robustness(f.left, env), robustness(f.right, env)
+        return min(max(-a, b), max(a, -b))
+    raise NotSimulable(f"no robustness for {type(f).__name__}")
+
+
+def _free_symbols(ob: Obligation, constants):
+    """The values the search may change: constants, the start state and the
+    branch's decisions (``:= *`` values, durations)."""
+    rec = ob.replay
+    names = set(constants) | {sym for _, sym in rec.start}
+    for d in rec.decisions:
+        if d[0] == "any":
+            names.add(d[2])
+        elif d[0] == "ode" and d[1]:
+            names.add(d[1])
+    return sorted(names)
+
+
+def _score(ob: Obligation, values: Dict[str, float], constants, horizon: float) -> float:
+    rec = ob.replay
+    env, _ = start_env(rec, values, constants)
+    env = {k: float(v) for k, v in env.items()}
+    penalty = 0.0
+    if rec.assumptions is not None:
+        r = robustness(rec.assumptions, env)
+        if not r >= 0:          # also nan
+            penalty = PENALTY + (min(-r, PENALTY) if r == r else PENALTY)
+    sim = Simulator(_ReplayDecisions(rec.decisions, values), horizon, numeric=False, fast=True)
+    trace = sim.run(rec.program, dict(env), 1)
+    if trace.status != "completed":
+        return -2 * PENALTY - 1.0
+    worst = -math.inf
+    for p in trace.points:
+        if p.end:
+            r = robustness(rec.post, dict(p.state))
+            if r == r:
+                worst = max(worst, -r)
+    return worst - penalty
+
+
+def falsify(ob: Obligation, model, constants, seconds: float = 1.5, seed: int = SEED,
+            horizon: float = 10.0) -> Optional[tuple]:
+    """A model (name -> Value, rationals) near ``model`` whose float run of
+    the branch violates the postcondition from a state satisfying the
+    assumptions, or None. Only a proposal: the caller must replay it."""
+    rec = ob.replay
+    if rec is None or rec.post is None or rec.assumptions is None:
+        return None
+    base: Dict[str, float] = {}
+    for name, v in model:
+        if v.rational is not None:
+            base[name] = float(v.rational)
+    names = _free_symbols(ob, constants)
+    if not names:
+        return None
+    for n in names:
+        base.setdefault(n, 1.0 if n in constants else 0.0)
+    rng = random.Random(seed)
+    deadline = time.perf_counter() + seconds
+
+    def score(vals):
+        try:
+            with np.errstate(all="ignore"):
+                s = _score(ob, vals, constants, horizon)
+        except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError,
+                TypeError):
+            return -3 * PENALTY
+        return s if s == s else -3 * PENALTY
+
+    try:
+        with np.errstate(all="ignore"):
+            best_s = _score(ob, base, constants, horizon)
+    except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError, TypeError):
+        return None             # no fast flow for this branch (no closed form): no search
+    best = dict(base)
+    if best_s != best_s:
+        best_s = -3 * PENALTY
+    sigma = 1.0
+    tries = 0
+    while time.perf_counter() < deadline and best_s <= 0:
+        tries += 1
+        cand = dict(best)
+        k = max(1, int(rng.expovariate(1 / 2)))     # change a few values at a time
+        for n in rng.sample(names, min(k, len(names))):
+            x = cand[n]
+            if x == 0 or rng.random() < 0.1:
+                cand[n] = x + rng.gauss(0, sigma) * max(abs(x), 1.0)
+            else:
+                cand[n] = x * math.exp(rng.gauss(0, sigma))
+        s = score(cand)
+        if s > best_s:
+            best, best_s = cand, s
+            sigma = min(sigma * 1.5, 3.0)
+        else:
+            sigma = max(sigma * 0.98, 0.02)
+    if best_s <= 0:
+        return None
+    # rationals with small denominators: readable, and exact for the replay
+    out = dict((n, v) for n, v in model)
+    for n, x in best.items():
+        q = Fraction(x).limit_denominator(10 ** 6)
+        out[n] = Value(str(q), f"{float(q):.6g}", q)
+    return tuple(sorted(out.items()))
