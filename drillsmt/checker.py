@@ -33,7 +33,7 @@ from .logic.rules import generate
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
 
 DEFAULT_TIMEOUT = 10.0
-SEARCH_SECONDS = 3.0      # per entry, for the falsification search near failed models
+SEARCH_SECONDS = 5.0      # per entry: a cap on the falsification search near failed models
 
 
 def read_text(path: str) -> str:
@@ -60,8 +60,9 @@ def check_file(path: str, timeout: float = DEFAULT_TIMEOUT, explain: bool = Fals
     the replay of failed obligations integrate flows numerically where they
     have no closed form: that classifies more failures for a report but
     can never refute (only exact and interval re-checks do), so plain
-    ``check`` skips it and stays fast. ``search``: seconds per entry for the
-    falsification search near the solver's models (0: none)."""
+    ``check`` skips it and stays fast. ``search``: a cap in seconds per entry
+    on the falsification search near the solver's models (0: none); the
+    search itself counts runs, not seconds, so that it is deterministic."""
     t0 = time.perf_counter()
     try:
         text = read_text(path)
@@ -407,7 +408,7 @@ def _other_models(invalid, replays, constants, explain):
                 yield other, rep2
 
 
-SEARCH_SLICES = (0.3, 1.0)  # seconds per branch in each round
+SEARCH_SLICES = (150, 600)  # simulated runs per branch in each round (about 2 ms each)
 
 
 def _searched(invalid, replays, constants, explain, seconds):
@@ -436,8 +437,8 @@ def _searched(invalid, replays, constants, explain, seconds):
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)
-                    cand = sr.falsify(r.obligation, r.model, constants, min(slice_, left),
-                                      seed=sr.SEED + k)
+                    cand = sr.falsify(r.obligation, r.model, constants, slice_,
+                                      seed=sr.SEED + k, seconds=left)
             except Exception:        # the search is advice: a bug in it decides nothing
                 cand = None
             if cand is not None:

@@ -35,6 +35,7 @@ from .replay import _ReplayDecisions, start_env
 from .simulate import Simulator
 
 SEED = 20261213
+RESTART = 30            # evaluations without progress before a restart
 PENALTY = 1e6           # a start state outside the assumptions scores below any run
 
 
@@ -86,29 +87,34 @@ def _score(ob: Obligation, values: Dict[str, float], constants, horizon: float) 
     rec = ob.replay
     env, _ = start_env(rec, values, constants)
     env = {k: float(v) for k, v in env.items()}
-    penalty = 0.0
     if rec.assumptions is not None:
         r = robustness(rec.assumptions, env)
-        if not r >= 0:          # also nan
-            penalty = PENALTY + (min(-r, PENALTY) if r == r else PENALTY)
+        if not r >= 0:          # also nan: outside the assumptions, no run counts
+            return -PENALTY - (min(-r, PENALTY) if r == r else PENALTY)
     sim = Simulator(_ReplayDecisions(rec.decisions, values), horizon, numeric=False, fast=True)
+    missed = []                 # how far the tests that blocked the branch were from passing
+    sim.on_block = lambda cond, state: missed.append(robustness(cond, state))
     trace = sim.run(rec.program, dict(env), 1)
     if trace.status != "completed":
-        return -2 * PENALTY - 1.0
+        m = max([x for x in missed if x == x] or [-PENALTY])
+        return -3 * PENALTY + max(m, -PENALTY)
     worst = -math.inf
     for p in trace.points:
         if p.end:
             r = robustness(rec.post, dict(p.state))
             if r == r:
                 worst = max(worst, -r)
-    return worst - penalty
+    return min(worst, PENALTY / 2)
 
 
-def falsify(ob: Obligation, model, constants, seconds: float = 1.5, seed: int = SEED,
-            horizon: float = 10.0) -> Optional[tuple]:
+def falsify(ob: Obligation, model, constants, evaluations: int = 500, seed: int = SEED,
+            seconds: float = 5.0, horizon: float = 10.0) -> Optional[tuple]:
     """A model (name -> Value, rationals) near ``model`` whose float run of
     the branch violates the postcondition from a state satisfying the
-    assumptions, or None. Only a proposal: the caller must replay it."""
+    assumptions, or None. Only a proposal: the caller must replay it.
+
+    The budget is a number of simulated runs, so that the answer does not
+    depend on the machine's speed; ``seconds`` only caps pathological cases."""
     rec = ob.replay
     if rec is None or rec.post is None or rec.assumptions is None:
         return None
@@ -130,8 +136,8 @@ def falsify(ob: Obligation, model, constants, seconds: float = 1.5, seed: int = 
                 s = _score(ob, vals, constants, horizon)
         except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError,
                 TypeError):
-            return -3 * PENALTY
-        return s if s == s else -3 * PENALTY
+            return -5 * PENALTY
+        return s if s == s else -5 * PENALTY
 
     try:
         with np.errstate(all="ignore"):
@@ -140,22 +146,30 @@ def falsify(ob: Obligation, model, constants, seconds: float = 1.5, seed: int = 
         return None             # no fast flow for this branch (no closed form): no search
     best = dict(base)
     if best_s != best_s:
-        best_s = -3 * PENALTY
+        best_s = -5 * PENALTY
     sigma = 1.0
-    tries = 0
-    while time.perf_counter() < deadline and best_s <= 0:
-        tries += 1
+    since = 0                   # evaluations since the last improvement
+    start, start_s = dict(best), best_s
+    for _ in range(evaluations):
+        if best_s > 0 or time.perf_counter() > deadline:
+            break
+        if since > RESTART:     # stuck in a local optimum: start again from the model
+            best, best_s, sigma, since = dict(start), start_s, 1.0, 0
+        since += 1
         cand = dict(best)
         k = max(1, int(rng.expovariate(1 / 2)))     # change a few values at a time
         for n in rng.sample(names, min(k, len(names))):
             x = cand[n]
-            if x == 0 or rng.random() < 0.1:
+            u = rng.random()
+            if u < 0.15:            # snap to a simple rational: equalities, readable values
+                cand[n] = float(Fraction(x).limit_denominator(rng.choice((1, 2, 10, 100, 1000))))
+            elif x == 0 or u < 0.25:
                 cand[n] = x + rng.gauss(0, sigma) * max(abs(x), 1.0)
             else:
                 cand[n] = x * math.exp(rng.gauss(0, sigma))
         s = score(cand)
         if s > best_s:
-            best, best_s = cand, s
+            best, best_s, since = cand, s, 0
             sigma = min(sigma * 1.5, 3.0)
         else:
             sigma = max(sigma * 0.98, 0.02)

@@ -245,6 +245,7 @@ class Simulator:
         # fast: float search only; flows from the parametric closed form,
         # no exact arithmetic (a verdict never rests on a fast run)
         self.fast = fast
+        self.on_block = None        # called with (test, state) where a test fails
         self.horizon = horizon
         self.iteration = 0
 
@@ -268,6 +269,8 @@ class Simulator:
         elif isinstance(a, ir.Test):
             if _holds(a.cond, run.env):
                 yield from self._exec(rest, run, last)
+            elif self.on_block is not None:
+                self.on_block(a.cond, run.env)
         elif isinstance(a, ir.Seq):
             yield from self._exec((a.first, a.second) + rest, run, last)
         elif isinstance(a, ir.Choice):
@@ -335,12 +338,17 @@ class Simulator:
         if not inside.all():
             k = int(np.argmin(inside))       # first sample outside (sample 0 is inside)
             lo, hi = ts[k - 1], ts[k]
-            for _ in range(60):
-                mid = (lo + hi) / 2
-                if dom_at(np.array([mid]))[0]:
-                    lo = mid
-                else:
-                    hi = mid
+            # refine 64-fold per round (vectorised): to float resolution in 9
+            # rounds where bisection needs 60 calls
+            for _ in range(9):
+                if not hi > lo or np.nextafter(lo, hi) >= hi:
+                    break
+                sub = np.linspace(lo, hi, 65)
+                ok = dom_at(sub)
+                j = int(np.argmin(ok)) if not ok.all() else 64
+                if j == 0:
+                    break
+                lo, hi = sub[j - 1], sub[j] if j < 64 else hi
             end, stop = lo, "domain"
         if cf is None and flow.end < horizon and stop != "domain":
             stop = "horizon"

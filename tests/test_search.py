@@ -1,0 +1,104 @@
+"""The falsification search (dynamics.search) proposes, the rigorous replay
+decides: a float-only violation must never refute, a real one must."""
+
+from fractions import Fraction
+import math
+
+import pytest
+
+from drillsmt import checker
+from drillsmt.dynamics import replay, search
+from drillsmt.frontend import ir
+from drillsmt.frontend.parser import parse_formula
+from drillsmt.verdict import Verdict
+
+FIG5 = "encodings/flawed/4-quadratic-bound-both-signs.kyx"
+
+# x reaches exactly 1/200 when v reaches 0 (x = v0^2/2 with v0 = 1/10); in
+# floating point 0.1*0.1 - 0.1^2/2 rounds above 0.005, so a float run
+# "violates" x <= 1/200 where the exact run does not.
+BOUNDARY = """
+ArchiveEntry "boundary"
+ProgramVariables Real x; Real v; End.
+Problem
+  x = 0 & v = 1/10 -> [{ {x' = v, v' = -1 & v >= 0} }*@invariant(x <= 1/200)] x <= 1/200
+End.
+End.
+"""
+
+
+def _f(text):
+    return parse_formula(text)
+
+
+@pytest.mark.parametrize("text,env,expected", [
+    ("x <= 3", {"x": 1.0}, 2.0),
+    ("x > 3", {"x": 1.0}, -2.0),
+    ("x = 3", {"x": 1.0}, -2.0),
+    ("x <= 3 & x >= 0", {"x": -1.0}, -1.0),
+    ("x <= 3 | x >= 5", {"x": 4.5}, -0.5),
+    ("x > 0 -> x <= -3", {"x": -2.0}, 2.0),
+    ("!(x <= 3)", {"x": 1.0}, -2.0),
+])
+def test_robustness_is_the_signed_distance_to_failure(text, env, expected):
+    assert search.robustness(_f(text), env) == pytest.approx(expected)
+
+
+def _entry(path):
+    [r] = checker.check_file(path, 10)
+    return r
+
+
+def test_search_finds_the_real_crossing_of_the_figure_5_variant():
+    r = _entry(FIG5)
+    assert r.verdict is Verdict.REFUTED
+    cex = r.counterexample
+    assert cex.genuine and cex.classification == replay.GENUINE
+    assert "search" in r.message
+    # the run starts in the assumptions and ends (or passes) below d
+    run = cex.run
+    start = run.points[0].env()
+    d = float(start["d"])
+    assert float(start["pos"]) <= d
+    assert any(float(p.env()["pos"]) + float(p.env()["a2"]) * float(p.env()["Jr"])
+               * float(p.env()["w"]) / float(p.env()["c"]) > d for p in run.points)
+    # deterministic: the same input gives the same counterexample
+    again = _entry(FIG5).counterexample
+    assert again.state == cex.state and again.obligation == cex.obligation
+
+
+def test_without_search_the_figure_5_variant_is_only_unproved():
+    [r] = checker.check_file(FIG5, 10, search=0)
+    assert r.verdict is Verdict.UNPROVED
+
+
+def test_a_float_only_violation_never_refutes():
+    [r] = checker.check_text(BOUNDARY, search=0)
+    assert r.verdict is Verdict.UNPROVED
+    bad = next(o for o in r.obligations if o.status == "invalid" and o.obligation.replay)
+    text = BOUNDARY
+    from drillsmt.frontend.elaborate import elaborate
+    from drillsmt.frontend.parser import parse_archive
+    archive = parse_archive(text, "<b>")
+    model = elaborate(archive.entries[0], "<b>", text, archive.shared_definitions)
+    cand = search.falsify(bad.obligation, bad.model, model.constants, 400)
+    # the search does propose the boundary run (its float trace overshoots) ...
+    assert cand is not None
+    values = {k: v.rational for k, v in cand}
+    assert values["x_1"] == 0 and values["v_1"] == Fraction(1, 10)
+    # ... and the rigorous replay does not take it for a counterexample
+    rep = replay.replay(bad.obligation, cand, model.constants)
+    assert rep.classification != replay.GENUINE
+    [r2] = checker.check_text(BOUNDARY)
+    assert r2.verdict is Verdict.UNPROVED
+
+
+def test_outside_the_assumptions_no_run_scores_as_a_find():
+    """However badly a run fails, a start outside the assumptions scores
+    below every run from inside them."""
+    [r] = checker.check_text(BOUNDARY, search=0)
+    bad = next(o for o in r.obligations if o.status == "invalid" and o.obligation.replay)
+    far = {"x_1": 1e6, "v_1": 1e6, "x": 0.0, "v": 0.1, "t_1": 1.0}
+    assert search._score(bad.obligation, far, frozenset(), 10.0) < -search.PENALTY / 2
+    inside = {"x_1": 0.0, "v_1": 0.1, "x": 0.0, "v": 0.1, "t_1": 1.0}
+    assert search._score(bad.obligation, inside, frozenset(), 10.0) > -1.0
