@@ -282,15 +282,22 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     replays = {}
     _Budget.spent = 0.0
 
-    def cex_of(r, genuine, why):
+    def cex_of(r, genuine, why, from_replay=False):
         rep = replays.get(r.obligation.id)
-        return Counterexample(r.obligation.id, r.obligation.branch, r.model, genuine, why,
-                              _initial(r.model, source_names),
-                              tuple(fc.duration for fc in r.obligation.flow_checks),
+        state, initial = r.model, _initial(r.model, source_names)
+        durations = tuple(fc.duration for fc in r.obligation.flow_checks)
+        if from_replay and rep is not None and rep.classification == "genuine counterexample":
+            # a replayed run: its own start state is the counterexample (the
+            # solver's model stays with the obligation's result)
+            state = tuple((n, _value(v)) for n, v in rep.start)
+            initial, durations = tuple(n for n, _ in state), ()
+        return Counterexample(r.obligation.id, r.obligation.branch, state, genuine, why,
+                              initial, durations,
                               rep.classification if rep else "",
                               rep.explanation if rep else "",
                               rep.trace if rep else None,
-                              rep.violated if rep else "")
+                              rep.violated if rep else "",
+                              rep.final if rep else ())
 
     invalid = [r for r in bad if r.status == "invalid"]
     for r in invalid:
@@ -311,7 +318,7 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                                f"refuted: replaying {r.obligation.id} {r.obligation.rule} on "
                                f"{r.obligation.branch} with the true dynamics gives a real "
                                f"counterexample: {rep.explanation}", tuple(results),
-                               cex_of(r, True, rep.explanation), tuple(notes))
+                               cex_of(r, True, rep.explanation, True), tuple(notes))
     for r, rep in _other_models(invalid[:MAX_REPLAYS], replays, constants, explain):
         if rep.classification == "genuine counterexample" and rep.confirmed:
             replays[r.obligation.id] = rep
@@ -319,7 +326,7 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                                f"refuted: replaying another model of {r.obligation.id} "
                                f"{r.obligation.rule} on {r.obligation.branch} with the true "
                                f"dynamics gives a real counterexample: {rep.explanation}",
-                               tuple(results), cex_of(r, True, rep.explanation), tuple(notes))
+                               tuple(results), cex_of(r, True, rep.explanation, True), tuple(notes))
     for r, rep in _searched(invalid, replays, constants, explain, search):
         if rep.classification == "genuine counterexample" and rep.confirmed:
             replays[r.obligation.id] = rep
@@ -327,7 +334,7 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                                f"refuted: a search near the solver's model of {r.obligation.id} "
                                f"{r.obligation.rule} on {r.obligation.branch} found a real "
                                f"counterexample: {rep.explanation}",
-                               tuple(results), cex_of(r, True, rep.explanation), tuple(notes))
+                               tuple(results), cex_of(r, True, rep.explanation, True), tuple(notes))
     if bad:
         first = next((r for r in bad if r.status == "invalid"), bad[0])
         cex = None
@@ -498,6 +505,10 @@ def _replay(r: ObligationResult, constants, explain: bool = False):
         return rp.Replayed(rp.NONE, f"replay failed: {type(e).__name__}: {e}")
     finally:
         _Budget.spent += time.perf_counter() - t0
+
+
+def _value(q: Fraction) -> z3backend.Value:
+    return z3backend.Value(str(q), z3backend._decimal(q), q)
 
 
 def _initial(model, source_names) -> tuple:

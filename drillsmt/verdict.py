@@ -71,6 +71,9 @@ class Counterexample:
     replay_explanation: str = ""
     run: Any = field(default=None, compare=False, repr=False)
     violated: str = ""
+    # the violating state of a replayed run, as re-checked (exact values or
+    # outward-rounded intervals, as text)
+    final: Tuple[Tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -75,15 +75,44 @@ def fterm(t: ir.Term, env: Dict[str, object]):
                        f"{getattr(t, 'name', '')}".rstrip())
 
 
+def fmag(t: ir.Term, env: Dict[str, object]):
+    """The scale of a term's rounding error: the term evaluated with every
+    operand made non-negative (|a| + |b| for a sum or difference), so that
+    ``x - 1/10`` near 0 still has the scale 1/5 of what it cancels."""
+    if isinstance(t, ir.Number):
+        return abs(float(t.value))
+    if isinstance(t, ir.Var):
+        return np.abs(fterm(t, env))
+    if isinstance(t, ir.Neg):
+        return fmag(t.arg, env)
+    if isinstance(t, ir.BinOp):
+        with np.errstate(all="ignore"):
+            if t.op in ("+", "-"):
+                return fmag(t.left, env) + fmag(t.right, env)
+            if t.op == "*":
+                return fmag(t.left, env) * fmag(t.right, env)
+            if t.op == "/":
+                return np.divide(fmag(t.left, env), np.abs(fterm(t.right, env)))
+            if t.op == "^":
+                return np.power(fmag(t.left, env), fterm(t.right, env))
+    return np.abs(fterm(t, env))
+
+
 _FCMP = {"=": np.equal, "!=": np.not_equal, "<": np.less, "<=": np.less_equal,
          ">": np.greater, ">=": np.greater_equal}
 
 
 def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0):
-    """A formula in floats: a bool, or a bool array. With ``tol`` > 0 a
-    comparison is taken to hold within ``tol`` relative to its sides'
-    magnitude (for simulation on a boundary, where rounding would otherwise
-    leave a domain the exact run stays in; never for a verdict)."""
+    """A formula in floats: a bool, or a bool array.
+
+    With ``tol`` > 0 comparisons are read up to rounding, at the scale of
+    their sides' rounding error (``fmag``): a non-strict one (``<=``, ``=``)
+    holds within the slack, a strict one (``<``, ``!=``) only beyond it. So
+    on an event surface, where float noise decides which side a state is
+    on, both ``M <= d`` and ``M >= d`` hold and ``M < d`` does not, as in
+    exact arithmetic; and the reading is the same under negation
+    (``!(a < b)`` is ``a >= b`` up to rounding). For simulation only, never
+    for a verdict."""
     if isinstance(f, ir.TrueF):
         return True
     if isinstance(f, ir.FalseF):
@@ -91,25 +120,31 @@ def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0):
     if isinstance(f, ir.Cmp):
         a, b = fterm(f.left, env), fterm(f.right, env)
         with np.errstate(invalid="ignore"):
-            if tol and f.op != "!=":
-                slack = tol * (np.abs(a) + np.abs(b))
-                if f.op in ("<", "<="):
+            if tol:
+                slack = tol * (fmag(f.left, env) + fmag(f.right, env))
+                if f.op == "<=":
                     return np.less_equal(a, b + slack)
-                if f.op in (">", ">="):
+                if f.op == ">=":
                     return np.greater_equal(a, b - slack)
-                return np.less_equal(np.abs(a - b), slack)
+                if f.op == "<":
+                    return np.less(a, b - slack)
+                if f.op == ">":
+                    return np.greater(a, b + slack)
+                if f.op == "=":
+                    return np.less_equal(np.abs(a - b), slack)
+                return np.greater(np.abs(a - b), slack)
             return _FCMP[f.op](a, b)
     if isinstance(f, ir.Not):
-        return np.logical_not(fformula(f.arg, env, -tol if tol else 0.0))
+        return np.logical_not(fformula(f.arg, env, tol))
     if isinstance(f, ir.And):
         return np.logical_and(fformula(f.left, env, tol), fformula(f.right, env, tol))
     if isinstance(f, ir.Or):
         return np.logical_or(fformula(f.left, env, tol), fformula(f.right, env, tol))
     if isinstance(f, ir.Imply):
-        return np.logical_or(np.logical_not(fformula(f.left, env, -tol if tol else 0.0)),
+        return np.logical_or(np.logical_not(fformula(f.left, env, tol)),
                              fformula(f.right, env, tol))
     if isinstance(f, ir.Equiv):
-        return np.equal(fformula(f.left, env), fformula(f.right, env))
+        return np.equal(fformula(f.left, env, tol), fformula(f.right, env, tol))
     raise NotSimulable(f"cannot simulate a {type(f).__name__} formula")
 
 

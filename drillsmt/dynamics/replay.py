@@ -128,7 +128,9 @@ def replay(ob: Obligation, model: Tuple[Tuple[str, object], ...], constants,
     if first.classification == GENUINE or ob.replay is None or not ob.replay.flow_state:
         return first
     second = _replay(ob, model, constants, horizon, True, numeric)
-    return second if _RANK[second.classification] > _RANK[first.classification] else first
+    # only a real run counts from there: the state along the flow breaks
+    # the goal by construction, so a step violation from it says nothing
+    return second if second.classification == GENUINE else first
 
 
 def start_env(rec, values: Dict[str, object], constants, from_flow: bool = False):
@@ -181,6 +183,7 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
     base = dict(start=start, defaults=defaults)
     try:
         sim = Simulator(_ReplayDecisions(rec.decisions, values), span, numeric)
+        sim.watch = tuple(checks)
         trace = sim.run(rec.program, dict(env), 1)
     except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError) as e:
         return Replayed(NONE, f"the branch cannot be simulated: {e}", **base)

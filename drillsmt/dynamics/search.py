@@ -27,7 +27,7 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from ..backends.z3backend import Value
+from ..backends.z3backend import Value, _decimal
 from ..frontend import ir
 from ..logic.obligations import Obligation
 from .arith import NotRigorous, NotSimulable, fterm
@@ -92,6 +92,7 @@ def _score(ob: Obligation, values: Dict[str, float], constants, horizon: float) 
         if not r >= 0:          # also nan: outside the assumptions, no run counts
             return -PENALTY - (min(-r, PENALTY) if r == r else PENALTY)
     sim = Simulator(_ReplayDecisions(rec.decisions, values), horizon, numeric=False, fast=True)
+    sim.watch = (rec.post,)
     missed = []                 # how far the tests that blocked the branch were from passing
     sim.on_block = lambda cond, state: missed.append(robustness(cond, state))
     trace = sim.run(rec.program, dict(env), 1)
@@ -179,5 +180,5 @@ def falsify(ob: Obligation, model, constants, evaluations: int = 500, seed: int 
     out = dict((n, v) for n, v in model)
     for n, x in best.items():
         q = Fraction(x).limit_denominator(10 ** 6)
-        out[n] = Value(str(q), f"{float(q):.6g}", q)
+        out[n] = Value(str(q), _decimal(q), q)
     return tuple(sorted(out.items()))

@@ -221,7 +221,7 @@ def _exact_ok(t) -> bool:
     return not any(isinstance(n, ir.FuncApp) for n in nodes(t))
 
 
-DOMAIN_TOL = 1e-9     # relative slack on float domain checks (see arith.fformula)
+DOMAIN_TOL = 1e-12      # relative to the rounding scale of a comparison (arith.fmag)
 
 
 def _holds(f: ir.Formula, env, tol: float = 0.0) -> bool:
@@ -235,6 +235,54 @@ def _holds(f: ir.Formula, env, tol: float = 0.0) -> bool:
     return bool(fformula(f, {k: float(v) for k, v in env.items()}, tol))
 
 
+def _atoms(f: ir.Formula):
+    """The comparisons of ``f`` whose slack can be watched (under and only)."""
+    if isinstance(f, ir.And):
+        return _atoms(f.left) + _atoms(f.right)
+    if isinstance(f, ir.Cmp) and f.op in ("<", "<=", ">", ">="):
+        return [f]
+    return []
+
+
+def _slack(c: ir.Cmp, env):
+    a, b = fterm(c.left, env), fterm(c.right, env)
+    return np.asarray(b - a if c.op in ("<", "<=") else a - b, dtype=float)
+
+
+def _minima(slack, ts) -> List[float]:
+    """Times of the interior local minima of ``slack`` over the samples
+    ``ts``, each refined by a bounded scalar minimisation (scipy)."""
+    from scipy.optimize import minimize_scalar
+    with np.errstate(all="ignore"):
+        s = np.broadcast_to(slack(ts), np.shape(ts))
+    if len(ts) < 3 or not np.isfinite(s).all():
+        return []
+    idx = np.nonzero((s[1:-1] <= s[:-2]) & (s[1:-1] <= s[2:]) & (s[1:-1] < s[0]))[0] + 1
+    out = []
+    for k in idx[:8]:                      # a few dips at most: this is for plots and replays
+        lo, hi = float(ts[k - 1]), float(ts[k + 1])
+        try:
+            r = minimize_scalar(lambda t: float(slack(np.array([t]))[0]), bounds=(lo, hi),
+                                method="bounded", options={"xatol": (hi - lo) * 1e-9})
+            out.append(float(r.x))
+        except (ValueError, FloatingPointError):
+            out.append(float(ts[k]))
+    return out
+
+
+def _first_dip(inside, slacks, ts):
+    """The first (inside sample, outside time) pair where some slack dips
+    below the domain between samples that are all inside, or None."""
+    best = None
+    for slack in slacks:
+        for t in _minima(slack, ts):
+            if not inside(np.array([t]))[0]:
+                k = int(np.searchsorted(ts, t)) - 1
+                if best is None or t < best[1]:
+                    best = (float(ts[max(k, 0)]), t)
+    return best
+
+
 class Simulator:
     """Executes programs of one model (its constants fixed in ``constants``)."""
 
@@ -246,6 +294,7 @@ class Simulator:
         # no exact arithmetic (a verdict never rests on a fast run)
         self.fast = fast
         self.on_block = None        # called with (test, state) where a test fails
+        self.watch: Tuple[ir.Formula, ...] = ()   # properties whose closest approach is recorded
         self.horizon = horizon
         self.iteration = 0
 
@@ -267,7 +316,7 @@ class Simulator:
                 yield from self._exec(rest, run.then(env, self._point(run, env, a, here_last),
                                                      ("any", a.var, env[a.var])), last)
         elif isinstance(a, ir.Test):
-            if _holds(a.cond, run.env):
+            if _holds(a.cond, run.env, DOMAIN_TOL):
                 yield from self._exec(rest, run, last)
             elif self.on_block is not None:
                 self.on_block(a.cond, run.env)
@@ -335,24 +384,75 @@ class Simulator:
         inside = dom_at(ts)
         stop = "duration" if duration is not None else "horizon"
         end = limit
-        if not inside.all():
-            k = int(np.argmin(inside))       # first sample outside (sample 0 is inside)
-            lo, hi = ts[k - 1], ts[k]
-            # refine 64-fold per round (vectorised): to float resolution in 9
-            # rounds where bisection needs 60 calls
-            for _ in range(9):
-                if not hi > lo or np.nextafter(lo, hi) >= hi:
-                    break
-                sub = np.linspace(lo, hi, 65)
-                ok = dom_at(sub)
-                j = int(np.argmin(ok)) if not ok.all() else 64
-                if j == 0:
-                    break
-                lo, hi = sub[j - 1], sub[j] if j < 64 else hi
-            end, stop = lo, "domain"
+
+        def strict_at(ts_):
+            vals = flow.at(ts_, start)
+            e = dict(fenv)
+            e.update(vals)
+            return np.broadcast_to(np.asarray(fformula(dom, e), dtype=bool), np.shape(ts_))
+
+        def slack_at(f, ts_):
+            vals = flow.at(ts_, start)
+            e = dict(fenv)
+            e.update(vals)
+            return _slack(f, e)
+
+        if not inside[0]:
+            end, stop = 0.0, "domain"          # rounding puts the start just outside
+        else:
+            first = int(np.argmin(inside)) if not inside.all() else None
+            upto = first if first is not None else SAMPLES
+            # a dip below the domain between two samples: refine each local
+            # minimum of each atom's slack before the first sample outside
+            dip = _first_dip(lambda ts_: dom_at(ts_), [lambda ts_, c=c: slack_at(c, ts_)
+                                                        for c in _atoms(dom)], ts[:upto + 1])
+            if dip is not None:
+                lo, hi = dip
+            elif first is not None:
+                lo, hi = ts[first - 1], ts[first]
+            if dip is not None or first is not None:
+                # refine 64-fold per round (vectorised): to float resolution
+                # in 9 rounds where bisection needs 60 calls
+                for _ in range(9):
+                    if not hi > lo or np.nextafter(lo, hi) >= hi:
+                        break
+                    sub = np.linspace(lo, hi, 65)
+                    ok = dom_at(sub)
+                    j = int(np.argmin(ok)) if not ok.all() else 64
+                    if j == 0:
+                        break
+                    lo, hi = sub[j - 1], sub[j] if j < 64 else hi
+                end, stop = lo, "domain"
+                # end where the domain holds without the slack, if a point
+                # close by does: the next flow then starts inside, and float
+                # noise along a flow resting on the boundary stays in the slack
+                back = np.linspace(max(0.0, lo - (ts[1] - ts[0])), lo, 65)
+                strict = strict_at(back)
+                if strict.any() and not strict[-1]:
+                    j = int(np.nonzero(strict)[0][-1])
+                    a_, b_ = back[j], back[j + 1]
+                    for _ in range(9):
+                        if np.nextafter(a_, b_) >= b_:
+                            break
+                        sub = np.linspace(a_, b_, 65)
+                        ok = strict_at(sub)
+                        k = int(np.argmin(ok)) if not ok.all() else 64
+                        if k == 0:
+                            break
+                        a_, b_ = sub[k - 1], sub[k] if k < 64 else b_
+                    end = float(a_)
         if cf is None and flow.end < horizon and stop != "domain":
             stop = "horizon"
-        plot_ts = np.unique(np.concatenate([np.linspace(0.0, end, PLOT_POINTS), [end]]))
+        # the times where a watched property comes closest to failing are
+        # recorded too, so that a crossing between plot points is seen
+        extra = []
+        if self.watch and end > 0:
+            dense = np.linspace(0.0, end, SAMPLES + 1)
+            for f in self.watch:
+                for c in _atoms(f):
+                    extra += _minima(lambda ts_, c=c: slack_at(c, ts_), dense)
+        plot_ts = np.unique(np.concatenate([np.linspace(0.0, end, PLOT_POINTS), [end],
+                                            np.asarray(extra, dtype=float)]))
         vals = flow.at(plot_ts, start)
         index = len(run.flows)
         pts = []
