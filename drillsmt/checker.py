@@ -33,7 +33,7 @@ from .logic.rules import generate
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
 
 DEFAULT_TIMEOUT = 10.0
-SEARCH_SECONDS = 5.0      # per entry: a cap on the falsification search near failed models
+SEARCH_SECONDS = 20.0     # per entry: a safety cap on the search (its budget counts runs)
 
 
 def read_text(path: str) -> str:
