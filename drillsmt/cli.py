@@ -1,9 +1,30 @@
-"""Command line: ``python -m drillsmt check all | PATH... [--json] [--timeout S] [-j N]``
-and ``python -m drillsmt export PATH... --smt2 DIR``.
+"""Command line.
 
-Exit codes: 0 every entry proved; 1 some entry refuted or unproved;
-2 usage error, or a file that could not be read; 3 otherwise (unknown or
-unsupported, none refuted). The CLI prints results; it decides nothing.
+    python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--report DIR]
+    python -m drillsmt export PATH... --smt2 DIR
+    python -m drillsmt mutate FILE [--timeout S] [--json]
+    python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
+
+``check`` proves the entries of .kyx archives and prints a verdict per entry
+(``--json``: one JSON document). ``--report DIR`` also writes, for every
+entry that is not proved, a Markdown report DIR/<file-stem>--<entry>.md
+with PNG plots of the replayed run next to it, and DIR/index.md listing
+all entries; with it, replays may integrate flows numerically for a better
+classification (that never changes a verdict). ``export`` writes every
+obligation as a standalone SMT-LIB 2 file. ``mutate`` checks mutants of a
+model's controller and lists those still proved (``drillsmt.mutate``).
+``simulate`` runs a model with the concrete parameters of
+encodings/parameters.toml (``drillsmt.simulation``).
+
+Exit codes of ``check``: 0 every entry proved; 1 some entry refuted or
+unproved; 2 usage error, a file that could not be read, or a report folder
+that cannot be written (``--report``); 3 otherwise (unknown or
+unsupported, none refuted); 130 interrupted. ``export``: 0 written, 2 an
+input could not be read or the folder cannot be written. ``mutate``: 0 the run completed
+(surviving mutants are findings, not errors), 1 the original model is not
+proved, 2 usage error or unreadable input. ``simulate``: 0 the
+postcondition held in the simulated run, 1 it failed there, 2 usage error or
+unreadable input or parameters. The CLI prints results; it decides nothing.
 """
 
 from __future__ import annotations
@@ -14,7 +35,7 @@ import os
 import sys
 import time
 
-from . import checker, report
+from . import checker, mutate, report, simulation
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -54,23 +75,50 @@ def main(argv=None) -> int:
     c.add_argument("-v", "--verbose", action="store_true", help="do not shorten branch names")
     c.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
                    help="solve obligations in N worker processes (default 1; 0: one per core)")
+    c.add_argument("--search", type=float, default=checker.SEARCH_SECONDS, metavar="SECONDS",
+                   help="cap on the falsification search per entry that is not proved "
+                        f"(default {checker.SEARCH_SECONDS:g}; 0: no search)")
+    c.add_argument("--report", metavar="DIR",
+                   help="write a Markdown report with plots for each entry not proved, "
+                        "and DIR/index.md")
     x = sub.add_parser("export", help="write each obligation as a standalone SMT-LIB 2 file")
     x.add_argument("paths", nargs="+", metavar="PATH", help="'all', .kyx files or directories")
     x.add_argument("--smt2", required=True, metavar="DIR", help="folder to write into")
+    mutate.add_parser(sub)
+    simulation.add_parser(sub)
     args = ap.parse_args(argv)
+    if args.command == "mutate":
+        return mutate.main(args)
+    if args.command == "simulate":
+        return simulation.main(args)
     if args.command == "export":
         from .export import export
-        return export(_paths(args.paths), args.smt2)
+        try:
+            return export(_paths(args.paths), args.smt2)
+        except OSError as e:
+            print(f"drillsmt: error: cannot write to {args.smt2}: {e.strerror or e}",
+                  file=sys.stderr)
+            return EXIT_ERROR
     if args.timeout <= 0:
         ap.error("--timeout must be positive")
     if args.jobs < 0:
         ap.error("--jobs must be 0 or more")
+    if args.search < 0:
+        ap.error("--search must be 0 or more")
+    if args.report is not None:
+        try:
+            report.prepare_dir(args.report)
+        except report.ReportError as e:
+            print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
+    explain = args.report is not None
     checker.set_jobs(args.jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
     results = []
     try:
         for path in _paths(args.paths):
-            file_results = checker.check_file(path, args.timeout)
+            file_results = checker.check_file(path, args.timeout, explain=explain,
+                                              search=args.search)
             results += file_results
             if not args.json:
                 for r in file_results:
@@ -83,10 +131,21 @@ def main(argv=None) -> int:
         return 0
     finally:
         checker.set_jobs(1)
+    written = None
+    if args.report is not None:
+        try:
+            written = report.write_reports(results, args.report)
+        except report.ReportError as e:
+            print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
     if args.json:
         print(report.results_json(results))
     else:
         print(report.summary_text(results, time.perf_counter() - t0))
+        if written is not None:
+            pages = sum(1 for w in written if w.endswith(".md")) - 1
+            print(f"report: {os.path.join(args.report, 'index.md')} "
+                  f"({pages} entry report{'s' if pages != 1 else ''})")
     return exit_code(r.verdict for r in results)
 
 

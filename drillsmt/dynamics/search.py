@@ -108,6 +108,31 @@ def _score(ob: Obligation, values: Dict[str, float], constants, horizon: float) 
     return min(worst, PENALTY / 2)
 
 
+def _simplify(found: Dict[str, float], names, score) -> Dict[str, float]:
+    """Shrink a find towards round numbers (as Hypothesis shrinks): each
+    value in turn is replaced by the simplest of a few nearby rationals that
+    keeps the run failing. A person reads 1/2 more easily than 993157/405190."""
+    cur = dict(found)
+    for _ in range(2):
+        changed = False
+        for n in names:
+            x = cur[n]
+            options = []
+            for den in (1, 2, 4, 10, 100):
+                for q in (math.floor(x * den) / den, math.ceil(x * den) / den):
+                    if q != x and q not in options:
+                        options.append(q)
+            for q in options:
+                trial = dict(cur)
+                trial[n] = q
+                if score(trial) > 0:
+                    cur, changed = trial, True
+                    break
+        if not changed:
+            break
+    return cur
+
+
 def falsify(ob: Obligation, model, constants, evaluations: int = 500, seed: int = SEED,
             seconds: float = 5.0, horizon: float = 10.0) -> Optional[tuple]:
     """A model (name -> Value, rationals) near ``model`` whose float run of
@@ -176,6 +201,7 @@ def falsify(ob: Obligation, model, constants, evaluations: int = 500, seed: int 
             sigma = max(sigma * 0.98, 0.02)
     if best_s <= 0:
         return None
+    best = _simplify(best, names, score)
     # rationals with small denominators: readable, and exact for the replay
     out = dict((n, v) for n, v in model)
     for n, x in best.items():

@@ -175,20 +175,49 @@ class Given(Decisions):
 
 # ------------------------------------------------------------- executor
 @dataclass
+class _Chain:
+    """An immutable sequence that grows at the end in O(1): a run branches
+    at every choice (backtracking keeps the old one), and a long run would
+    copy its whole history at each step with tuples."""
+    __slots__ = ("items", "prev", "size")
+
+    def __init__(self, items: tuple = (), prev: Optional["_Chain"] = None):
+        self.items, self.prev = items, prev
+        self.size = len(items) + (prev.size if prev is not None else 0)
+
+    def add(self, items: tuple) -> "_Chain":
+        return _Chain(items, self) if items else self
+
+    def __len__(self) -> int:
+        return self.size
+
+    def tuple(self) -> tuple:
+        parts, c = [], self
+        while c is not None:
+            parts.append(c.items)
+            c = c.prev
+        return tuple(x for part in reversed(parts) for x in part)
+
+
+@dataclass
 class _Run:
     env: Dict[str, object]
     time: float
-    points: Tuple[Point, ...]
-    decisions: Tuple[tuple, ...]
-    flows: Tuple[FlowRecord, ...]
+    points: _Chain
+    decisions: _Chain
+    flows: _Chain
 
     def then(self, env=None, point: Point = None, decision=None, flow=None, points=(),
              time=None) -> "_Run":
-        pts = self.points + ((point,) if point else ()) + tuple(points)
+        pts = self.points.add(((point,) if point else ()) + tuple(points))
         return _Run(dict(self.env) if env is None else env,
                     self.time if time is None else time, pts,
-                    self.decisions + ((decision,) if decision else ()),
-                    self.flows + ((flow,) if flow else ()))
+                    self.decisions.add((decision,) if decision else ()),
+                    self.flows.add((flow,) if flow else ()))
+
+    def trace(self, status: str, iterations: int, message: str = "") -> "Trace":
+        return Trace(self.points.tuple(), self.decisions.tuple(), self.flows.tuple(), status,
+                     iterations, message)
 
 
 def _flatten(a: ir.Choice) -> List[ir.Program]:
@@ -295,6 +324,7 @@ class Simulator:
         self.fast = fast
         self.on_block = None        # called with (test, state) where a test fails
         self.watch: Tuple[ir.Formula, ...] = ()   # properties whose closest approach is recorded
+        self.plot_points = PLOT_POINTS
         self.horizon = horizon
         self.iteration = 0
 
@@ -451,7 +481,7 @@ class Simulator:
             for f in self.watch:
                 for c in _atoms(f):
                     extra += _minima(lambda ts_, c=c: slack_at(c, ts_), dense)
-        plot_ts = np.unique(np.concatenate([np.linspace(0.0, end, PLOT_POINTS), [end],
+        plot_ts = np.unique(np.concatenate([np.linspace(0.0, end, self.plot_points), [end],
                                             np.asarray(extra, dtype=float)]))
         vals = flow.at(plot_ts, start)
         index = len(run.flows)
@@ -473,19 +503,19 @@ class Simulator:
         """Run ``program``; a loop at its top runs ``iterations`` times, each
         iteration on its own (no backtracking into earlier iterations)."""
         env = {k: _scalar(v) for k, v in env.items()}
-        run = _Run(env, 0.0, (Point(0.0, tuple(sorted(env.items())), "initial state", True),),
-                   (), ())
+        run = _Run(env, 0.0, _Chain((Point(0.0, tuple(sorted(env.items())), "initial state",
+                                           True),)), _Chain(), _Chain())
         body, n = (program.body, iterations) if isinstance(program, ir.Loop) else (program, 1)
         done = 0
         for i in range(n):
             self.iteration = i + 1
             nxt = next(self._exec((body,), run, True), None)
             if nxt is None:
-                return Trace(run.points, run.decisions, run.flows, "blocked", done,
-                             f"iteration {i + 1}: no alternative passes its tests")
+                return run.trace("blocked", done,
+                                 f"iteration {i + 1}: no alternative passes its tests")
             run = nxt
             done += 1
-        return Trace(run.points, run.decisions, run.flows, "completed", done)
+        return run.trace("completed", done)
 
 
 # -------------------------------------------------------------- models
