@@ -208,13 +208,15 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
         if ok and initial is True:
             return Replayed(GENUINE,
                             f"from a state satisfying the Problem's assumptions, the true run of "
-                            f"this branch violates `{what}` at t = {p.time:.6g}; confirmed {why}",
+                            f"this branch violates `{what}` from t = {onset(trace, i, rec.post):.6g}"
+                            f"; confirmed {why}",
                             trace, True, what, p.time, final=final, **base)
         reason = ("the start state is not an initial state of the Problem" if initial is False
                   else "the start state's assumptions could not be decided" if initial is None
                   else f"the rigorous re-check did not confirm it ({why})")
-        return Replayed(STEP, f"the true run from this state violates `{what}` at "
-                              f"t = {p.time:.6g}, but {reason}", trace, ok, what, p.time,
+        return Replayed(STEP, f"the true run from this state violates `{what}` from "
+                              f"t = {onset(trace, i, rec.post):.6g}, but {reason}", trace, ok,
+                        what, p.time,
                         final=final, **base)
     if inv_bad:
         i = inv_bad[0]
@@ -222,14 +224,52 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
         what = _failing_conjunct(rec.invariant, {k: float(v) for k, v in p.state})
         ok, why, final = confirm_point(rec.program, env, trace, i, rec.invariant)
         how = f"confirmed {why}" if ok else f"seen numerically ({why})"
-        return Replayed(STEP, f"the true run from this invariant state breaks `{what}` at "
-                              f"t = {p.time:.6g} ({how}): the invariant is not inductive",
+        return Replayed(STEP, f"the true run from this invariant state breaks `{what}` from "
+                              f"t = {onset(trace, i, rec.invariant):.6g} ({how}): the invariant "
+                              f"is not inductive",
                         trace, ok, what, p.time, final=final, **base)
     kept = ", ".join(f"`{printer.formula(f)}`" for f in checks) or "the goal"
     return Replayed(WEAK, f"the true run from the solver's state keeps {kept} at all "
                           f"{sum(p.end for p in trace.points)} states it can stop in over "
                           f"{duration:.6g} time units; the {_what(ob)} is too weak",
                     trace, **base)
+
+
+def onset(trace: Trace, i: int, f: ir.Formula) -> float:
+    """When ``f`` first fails before recorded point ``i`` (on the trace's
+    clock): bisection on the flow between the last recorded state where it
+    holds and ``i``. Floats, for the explanation; the verdict does not use it."""
+    p = trace.points[i]
+    if p.flow < 0 or i == 0:
+        return p.time
+    q = trace.points[i - 1]
+    if q.flow != p.flow or _robustly_false(f, {k: float(v) for k, v in q.state}):
+        return p.time
+    rec = trace.flows[p.flow]
+    start = dict(rec.start)
+    ins = inputs_of(rec.ode)
+    try:
+        cf = closed_form(rec.ode, {n: Fraction(start[n]) if isinstance(start[n], Fraction)
+                                   else Fraction(repr(float(start[n]))) for n in ins})
+    except (NotSimulable, ValueError, TypeError):
+        cf = None
+    if cf is None:
+        return p.time
+    t0 = next(x.time for x in trace.points if x.flow == p.flow)
+    base = {k: float(v) for k, v in start.items()}
+    xs = {x: float(start[x]) for x, _ in rec.ode.eqs}
+    lo, hi = q.time - t0, p.time - t0
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        if not lo < mid < hi:
+            break
+        env = dict(base)
+        env.update({x: float(v[0]) for x, v in cf.at([mid], xs).items()})
+        if _robustly_false(f, env):
+            hi = mid
+        else:
+            lo = mid
+    return t0 + hi
 
 
 def _what(ob: Obligation) -> str:
