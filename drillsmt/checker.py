@@ -454,8 +454,8 @@ def _searched(invalid, replays, constants, explain, seconds):
                     yield replace(r, model=cand), rep
 
 
-REPLAY_SECONDS = 2.0      # per replay; sympy and scipy can take long on hard flows
-REPLAY_BUDGET = 6.0       # per entry
+REPLAY_SECONDS = 5.0      # per replay: a safety net (sympy can take long on a hard flow)
+REPLAY_BUDGET = 15.0      # per entry, likewise: normal replays take milliseconds
 
 
 class _ReplayTimeout(Exception):

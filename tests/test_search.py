@@ -2,7 +2,10 @@
 decides: a float-only violation must never refute, a real one must."""
 
 from fractions import Fraction
-import math
+import json
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -12,6 +15,7 @@ from drillsmt.frontend import ir
 from drillsmt.frontend.parser import parse_formula
 from drillsmt.verdict import Verdict
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIG5 = "encodings/flawed/4-quadratic-bound-both-signs.kyx"
 
 # x reaches exactly 1/200 when v reaches 0 (x = v0^2/2 with v0 = 1/10); in
@@ -44,27 +48,37 @@ def test_robustness_is_the_signed_distance_to_failure(text, env, expected):
     assert search.robustness(_f(text), env) == pytest.approx(expected)
 
 
-def _entry(path):
-    [r] = checker.check_file(path, 10)
+def _cli_json(path):
+    """One fresh process, as a user runs it: Z3's models can depend on what
+    the same process parsed before, a new run of the command cannot."""
+    out = subprocess.run([sys.executable, "-m", "drillsmt", "check", path, "--json"],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 1, out.stderr
+    [r] = json.loads(out.stdout)["results"]
+    r.pop("seconds")
+    for o in r["obligations"]:
+        o.pop("seconds")
     return r
 
 
 def test_search_finds_the_real_crossing_of_the_figure_5_variant():
-    r = _entry(FIG5)
-    assert r.verdict is Verdict.REFUTED
-    cex = r.counterexample
-    assert cex.genuine and cex.classification == replay.GENUINE
-    assert "search" in r.message
-    # the run starts in the assumptions and ends (or passes) below d
-    run = cex.run
-    start = run.points[0].env()
-    d = float(start["d"])
-    assert float(start["pos"]) <= d
-    assert any(float(p.env()["pos"]) + float(p.env()["a2"]) * float(p.env()["Jr"])
-               * float(p.env()["w"]) / float(p.env()["c"]) > d for p in run.points)
-    # deterministic: the same input gives the same counterexample
-    again = _entry(FIG5).counterexample
-    assert again.state == cex.state and again.obligation == cex.obligation
+    r = _cli_json(FIG5)
+    assert r["verdict"] == "refuted"
+    cex = r["counterexample"]
+    assert cex["genuine"] and cex["classification"] == replay.GENUINE
+    assert "search" in r["message"]
+    # the run starts in the assumptions (pos below d) and breaks the stopping
+    # condition pos + a2*Jr*w/c <= d later on
+    run = cex["trace"]
+    start = run[0]["state"]
+    d = start["d"]
+    assert start["pos"] + start["a2"] * start["Jr"] * start["w"] / start["c"] <= d
+    assert any(p["state"]["pos"] + p["state"]["a2"] * p["state"]["Jr"] * p["state"]["w"]
+               / p["state"]["c"] > d for p in run)
+    # the search shrinks its find towards round numbers
+    assert all(len(v) <= 6 for v in cex["state"].values()), cex["state"]
+    # deterministic: the same input gives the same report
+    assert _cli_json(FIG5) == r
 
 
 def test_without_search_the_figure_5_variant_is_only_unproved():

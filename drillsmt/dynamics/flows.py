@@ -79,7 +79,9 @@ def closed_form(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm
     ins = inputs_of(ode)
     key = (id(ode),) + tuple(Fraction(values[n]) for n in ins)
     hit = _CACHE.get(key)
-    if hit is None:
+    # the entry keeps its ODE alive, so its id cannot be reused while it is
+    # cached; the identity check guards against that all the same
+    if hit is None or hit[0] is not ode:
         hit = _CACHE[key] = (ode, _solve(ode, {n: Fraction(values[n]) for n in ins}))
         if len(_CACHE) > 2000:
             _CACHE.clear()
