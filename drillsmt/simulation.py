@@ -25,17 +25,16 @@ from typing import Dict, List, Optional
 
 from .checker import read_text
 from .dynamics import parameters as params
-from .dynamics.arith import NotSimulable
-from .dynamics.search import robustness
-from .dynamics.arith import fformula
-from .dynamics.flows import inputs_of
-from .dynamics.simulate import DOMAIN_TOL, PLOT_POINTS, Policy, Simulator, Trace, problem_parts
 from .errors import DrillsmtError
 from .frontend import printer
 from .frontend.elaborate import elaborate
 from .frontend.parser import parse_archive
 from .frontend.walk import conjuncts
 from .verdict import EXIT_ERROR
+
+# numpy, scipy and mpmath come with the simulator: imported when a run is
+# made, so that the other commands do not pay for them at start-up
+
 
 EXIT_OK, EXIT_VIOLATED = 0, 1
 
@@ -76,8 +75,10 @@ def _entry(path: str, name: Optional[str]):
 
 
 def run_model(model, pset: params.ParameterSet, iterations: int, duration: Optional[float],
-              seed: int = 0) -> Trace:
+              seed: int = 0):
     """One simulated run of ``model``'s Problem program with ``pset``."""
+    from .dynamics.arith import NotSimulable
+    from .dynamics.simulate import PLOT_POINTS, Policy, Simulator, problem_parts
     parts = problem_parts(model.problem)
     if parts is None:
         raise NotSimulable("the Problem is not of the form assumptions -> [program] post")
@@ -90,8 +91,11 @@ def run_model(model, pset: params.ParameterSet, iterations: int, duration: Optio
     return sim.run(program, pset.values(), iterations)
 
 
-def summary(model, pset: params.ParameterSet, trace: Trace) -> dict:
+def summary(model, pset: params.ParameterSet, trace) -> dict:
     """What a reader wants to know about one run, as plain data."""
+    from .dynamics.arith import fformula
+    from .dynamics.search import robustness
+    from .dynamics.simulate import DOMAIN_TOL, problem_parts
     assumptions, _, post = problem_parts(model.problem)
     start = {k: float(v) for k, v in pset.values().items()}
     out: dict = {
@@ -145,8 +149,11 @@ def _text(path: str, s: dict) -> str:
     return "\n".join(lines)
 
 
-def plot(model, trace: Trace, path: str) -> None:
+def plot(model, trace, path: str) -> None:
     """Position against d, the postcondition's slack, the inputs: one PNG."""
+    from .dynamics.flows import inputs_of
+    from .dynamics.search import robustness
+    from .dynamics.simulate import problem_parts
     import io
     from matplotlib.figure import Figure
     import numpy as np
@@ -197,6 +204,7 @@ def main(args) -> int:
     if args.duration is not None and not args.duration > 0:
         print("drillsmt: error: --duration must be positive", file=sys.stderr)
         return EXIT_ERROR
+    from .dynamics.arith import NotSimulable
     try:
         model = _entry(args.file, args.entry)
         pset = params.for_model(model.constants, params.load(args.params), args.set_name,
