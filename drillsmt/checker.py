@@ -303,7 +303,17 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     for r in invalid:
         genuine, why = confirm(r)
         if genuine:
-            replays[r.obligation.id] = _replay(r, constants, explain)
+            rep = _replay(r, constants, explain)
+            if rep is None or rep.classification != "genuine counterexample":
+                # the exact check decides; the sampled replay may miss a
+                # violation that lasts an instant (x != 0 failing at one t)
+                from .dynamics import replay as rp
+                seen = f" (the simulator's replay: {rep.explanation})" if rep is not None else ""
+                rep = replace(rep, classification=rp.GENUINE,
+                              explanation=f"confirmed in exact arithmetic from the obligation's "
+                                          f"model: {why}{seen}") if rep is not None else \
+                    rp.Replayed(rp.GENUINE, f"confirmed in exact arithmetic: {why}")
+            replays[r.obligation.id] = rep
             return EntryResult(file, name, Verdict.REFUTED, seconds,
                                f"refuted: {r.obligation.rule} on {r.obligation.branch} has a "
                                f"real counterexample ({why})", tuple(results),
