@@ -432,9 +432,9 @@ def _searched(invalid, replays, constants, explain, seconds):
     """Search near the models of obligations whose replay found no real
     counterexample (dynamics.search), one branch at a time in rounds of
     growing slices; each candidate is replayed and re-checked rigorously."""
-    from .dynamics import search as sr
-    if seconds <= 0:
+    if seconds <= 0 or not invalid:
         return
+    from .dynamics import search as sr        # numpy, scipy: only when there is a failure
     deadline = time.perf_counter() + seconds
     todo, seen = [], set()
     for r in invalid:
