@@ -161,12 +161,15 @@ def _replay_lines(r: EntryResult) -> List[str]:
         v = explain.first_violation(c.run, explain.slacks(ob)) if ob is not None else None
         what = c.violated or (v.text if v else "")
         if what:
-            when = f" first at t = {v.time:.4g}" if v and v.text == what else ""
+            when = f" (first recorded at t = {v.time:.4g})" if v and v.text == what else ""
             out.append(f"     violated along the run: `{what}`{when}")
         names = explain.salient(r, ob) if ob is not None else []
         shown = explain.start_summary(c.run, names) or list(explain.start_state(c.run))[:8]
         out.append("     run starts at: " + ", ".join(f"{k} = {explain.show(x)}"
                                                      for k, x in shown))
+        chosen = [d for d in explain.decisions(c.run) if ":= *" in d or d.startswith("ODE")]
+        if chosen:
+            out.append("     then: " + "; ".join(chosen))
     return out
 
 
