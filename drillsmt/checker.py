@@ -309,7 +309,7 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                 # violation that lasts an instant (x != 0 failing at one t)
                 from .dynamics import replay as rp
                 seen = f" (the simulator's replay: {rep.explanation})" if rep is not None else ""
-                rep = replace(rep, classification=rp.GENUINE,
+                rep = replace(rep, classification=rp.GENUINE, final=(),
                               explanation=f"confirmed in exact arithmetic from the obligation's "
                                           f"model: {why}{seen}") if rep is not None else \
                     rp.Replayed(rp.GENUINE, f"confirmed in exact arithmetic: {why}")

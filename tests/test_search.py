@@ -116,3 +116,32 @@ def test_outside_the_assumptions_no_run_scores_as_a_find():
     assert search._score(bad.obligation, far, frozenset(), 10.0) < -search.PENALTY / 2
     inside = {"x_1": 0.0, "v_1": 0.1, "x": 0.0, "v": 0.1, "t_1": 1.0}
     assert search._score(bad.obligation, inside, frozenset(), 10.0) > -1.0
+
+
+# Found in review: where the run may stop decides what is checked.
+REVIEW = """
+ArchiveEntry "J1"
+ProgramVariables Real x, y, t, z; End.
+Problem x = 0 & y = 1 & t = 0 & z = 1 -> [{x' = y, y' = -y, t' = 1}; z := x;] z < 1/2 End.
+End.
+ArchiveEntry "E1"
+ProgramVariables Real x, y, t; End.
+Problem x = 0 & y = 1 & t = 0 -> [{x' = y, y' = -y, t' = 1}; ?t >= 1;] x < 1/2 End.
+End.
+ArchiveEntry "F1"
+ProgramVariables Real x, y; End.
+Problem x = 0 & y = 1 -> [x := 1; {x' = y, y' = -y}] x >= 1 End.
+End.
+"""
+
+
+def test_a_program_that_is_not_a_loop_cannot_stop_in_its_initial_state():
+    """J1 and E1 are unsafe (x(t) = 1 - e^-t passes 1/2 before t = 1); their
+    initial states also break the postcondition (z = 1, x = 0 < 1/2 holds but
+    the run must go on). F1 is safe (x := 1 first, then x grows): the
+    initial state x = 0 breaks x >= 1 but is no state the program stops in,
+    so nothing may be said of it."""
+    j1, e1, f1 = checker.check_text(REVIEW)
+    assert j1.verdict is Verdict.REFUTED and e1.verdict is Verdict.REFUTED
+    assert f1.verdict is not Verdict.REFUTED
+    assert f1.counterexample is None or f1.counterexample.classification != replay.STEP

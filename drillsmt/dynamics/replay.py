@@ -184,7 +184,8 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
     try:
         sim = Simulator(_ReplayDecisions(rec.decisions, values), span, numeric)
         sim.watch = tuple(checks)
-        trace = sim.run(rec.program, dict(env), 1)
+        # a loop step may stop before its body runs; a whole program may not
+        trace = sim.run(rec.program, dict(env), 1, initial_end=rec.invariant is not None)
     except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError) as e:
         return Replayed(NONE, f"the branch cannot be simulated: {e}", **base)
     if trace.status != "completed":
@@ -277,6 +278,9 @@ def _what(ob: Obligation) -> str:
         return "domain and cuts the proof kept (dW)"
     if ob.rule in ("dI", "dbx", "dI init"):
         return f"induction step of the cut or invariant ({ob.rule})"
+    if ob.rule == "solve":
+        return ("solved flow's obligation (it holds on every true run from this state; "
+                "the failing model is no run, e.g. a domain checked only at the flow's end)")
     return f"invariant or cut used by {ob.rule}"
 
 
@@ -299,6 +303,8 @@ def confirm_point(program, env: Dict[str, Fraction], trace: Trace, index: int,
                 return True, why, final
             last_reason = why
         return False, last_reason, ()
+    if p.decided >= 0:
+        decisions = decisions[:p.decided]      # the run up to this point only
     ds = [d if d[0] != "ode" else ("ode", Fraction(repr(d[1]))) for d in decisions]
     return _rigorous(program, env, ds, f)
 
@@ -379,6 +385,14 @@ def _run(a, env, src: Given):
         if d is None:
             raise _Fail("no duration for a flow")
         _flow(a, env, Fraction(d[1]))
+    elif isinstance(a, ir.Loop):
+        # as many iterations as the recorded decisions take: any count is a
+        # legal run, and every step of it is checked
+        while src.queue:
+            before = len(src.queue)
+            _run(a.body, env, src)
+            if len(src.queue) == before:
+                break
     else:
         raise _Fail(f"cannot re-check {type(a).__name__} rigorously")
     return env

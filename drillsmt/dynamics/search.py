@@ -95,7 +95,7 @@ def _score(ob: Obligation, values: Dict[str, float], constants, horizon: float) 
     sim.watch = (rec.post,)
     missed = []                 # how far the tests that blocked the branch were from passing
     sim.on_block = lambda cond, state: missed.append(robustness(cond, state))
-    trace = sim.run(rec.program, dict(env), 1)
+    trace = sim.run(rec.program, dict(env), 1, initial_end=rec.invariant is not None)
     if trace.status != "completed":
         m = max([x for x in missed if x == x] or [-PENALTY])
         return -3 * PENALTY + max(m, -PENALTY)

@@ -53,6 +53,7 @@ class Point:
     end: bool = False                # the loop body may end here
     iteration: int = 0
     flow: int = -1                   # index of the flow this point lies on, -1: discrete
+    decided: int = -1                # decisions taken before this point (-1: not recorded)
 
     def env(self) -> Dict[str, object]:
         return dict(self.state)
@@ -347,6 +348,8 @@ class Simulator:
                                                      ("any", a.var, env[a.var])), last)
         elif isinstance(a, ir.Test):
             if _holds(a.cond, run.env, DOMAIN_TOL):
+                if here_last:         # the run may end right after a test: record that state
+                    run = run.then(point=self._point(run, run.env, a, True))
                 yield from self._exec(rest, run, last)
             elif self.on_block is not None:
                 self.on_block(a.cond, run.env)
@@ -370,7 +373,8 @@ class Simulator:
 
     def _point(self, run, env, a, end):
         label = printer.program(a).rstrip(";") if not isinstance(a, ir.ODE) else "flow"
-        return Point(run.time, tuple(sorted(env.items())), label, end, self.iteration)
+        return Point(run.time, tuple(sorted(env.items())), label, end, self.iteration,
+                     decided=len(run.decisions))
 
     def _flow(self, a: ir.ODE, run: _Run, duration, last: bool) -> Optional[_Run]:
         env = run.env
@@ -499,12 +503,18 @@ class Simulator:
         return run.then(new_env, points=pts, decision=("ode", float(end)), flow=rec,
                         time=run.time + float(end))
 
-    def run(self, program: ir.Program, env: Dict[str, object], iterations: int = 1) -> Trace:
+    def run(self, program: ir.Program, env: Dict[str, object], iterations: int = 1,
+            initial_end: Optional[bool] = None) -> Trace:
         """Run ``program``; a loop at its top runs ``iterations`` times, each
-        iteration on its own (no backtracking into earlier iterations)."""
+        iteration on its own (no backtracking into earlier iterations).
+        ``initial_end``: the program may stop in its initial state (a loop:
+        zero iterations; a loop body replayed from an invariant state);
+        by default only when ``program`` is a loop."""
         env = {k: _scalar(v) for k, v in env.items()}
+        if initial_end is None:
+            initial_end = isinstance(program, ir.Loop)
         run = _Run(env, 0.0, _Chain((Point(0.0, tuple(sorted(env.items())), "initial state",
-                                           True),)), _Chain(), _Chain())
+                                           initial_end, decided=0),)), _Chain(), _Chain())
         body, n = (program.body, iterations) if isinstance(program, ir.Loop) else (program, 1)
         done = 0
         for i in range(n):
