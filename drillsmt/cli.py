@@ -3,6 +3,7 @@
     python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--report DIR]
     python -m drillsmt export PATH... --smt2 DIR
     python -m drillsmt mutate FILE [--timeout S] [--json]
+    python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
     python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
 
 ``check`` proves the entries of .kyx archives and prints a verdict per entry
@@ -13,7 +14,9 @@ all entries; with it, replays may integrate flows numerically for a better
 classification (that never changes a verdict). ``export`` writes every
 obligation as a standalone SMT-LIB 2 file. ``mutate`` checks mutants of a
 model's controller and lists those still proved (``drillsmt.mutate``).
-``simulate`` runs a model with the concrete parameters of
+``fuzz`` searches for runs that violate the postcondition or the loop
+invariant with Hypothesis (``drillsmt.fuzzing``). ``simulate`` runs a model
+with the concrete parameters of
 encodings/parameters.toml (``drillsmt.simulation``).
 
 Exit codes of ``check``: 0 every entry proved; 1 some entry refuted or
@@ -24,7 +27,9 @@ input could not be read or the folder cannot be written. ``mutate``: 0 the run c
 (surviving mutants are findings, not errors), 1 the original model is not
 proved, 2 usage error or unreadable input. ``simulate``: 0 the
 postcondition held in the simulated run, 1 it failed there, 2 usage error or
-unreadable input or parameters. The CLI prints results; it decides nothing.
+unreadable input or parameters. ``fuzz``: 0 no confirmed violation, 1 a
+confirmed violation, 2 usage error or unreadable input. The CLI prints
+results; it decides nothing.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ import os
 import sys
 import time
 
-from . import checker, mutate, report, simulation
+from . import checker, fuzzing, mutate, report, simulation
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -86,7 +91,10 @@ def main(argv=None) -> int:
     x.add_argument("--smt2", required=True, metavar="DIR", help="folder to write into")
     mutate.add_parser(sub)
     simulation.add_parser(sub)
+    fuzzing.add_parser(sub)
     args = ap.parse_args(argv)
+    if args.command == "fuzz":
+        return fuzzing.main(args)
     if args.command == "mutate":
         return mutate.main(args)
     if args.command == "simulate":

@@ -75,26 +75,29 @@ def fterm(t: ir.Term, env: Dict[str, object]):
                        f"{getattr(t, 'name', '')}".rstrip())
 
 
-def fmag(t: ir.Term, env: Dict[str, object]):
+def fmag(t: ir.Term, env: Dict[str, object], scale: Optional[Dict[str, float]] = None):
     """The scale of a term's rounding error: the term evaluated with every
     operand made non-negative (|a| + |b| for a sum or difference), so that
     ``x - 1/10`` near 0 still has the scale 1/5 of what it cancels."""
     if isinstance(t, ir.Number):
         return abs(float(t.value))
     if isinstance(t, ir.Var):
-        return np.abs(fterm(t, env))
+        v = np.abs(fterm(t, env))
+        # a value computed along a flow carries the rounding of the larger
+        # values it came from (w -> 0 from w0): ``scale`` gives that size
+        return np.maximum(v, scale[t.name]) if scale and t.name in scale else v
     if isinstance(t, ir.Neg):
-        return fmag(t.arg, env)
+        return fmag(t.arg, env, scale)
     if isinstance(t, ir.BinOp):
         with np.errstate(all="ignore"):
             if t.op in ("+", "-"):
-                return fmag(t.left, env) + fmag(t.right, env)
+                return fmag(t.left, env, scale) + fmag(t.right, env, scale)
             if t.op == "*":
-                return fmag(t.left, env) * fmag(t.right, env)
+                return fmag(t.left, env, scale) * fmag(t.right, env, scale)
             if t.op == "/":
-                return np.divide(fmag(t.left, env), np.abs(fterm(t.right, env)))
+                return np.divide(fmag(t.left, env, scale), np.abs(fterm(t.right, env)))
             if t.op == "^":
-                return np.power(fmag(t.left, env), fterm(t.right, env))
+                return np.power(fmag(t.left, env, scale), fterm(t.right, env))
     return np.abs(fterm(t, env))
 
 
@@ -102,7 +105,8 @@ _FCMP = {"=": np.equal, "!=": np.not_equal, "<": np.less, "<=": np.less_equal,
          ">": np.greater, ">=": np.greater_equal}
 
 
-def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0):
+def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0,
+             scale: Optional[Dict[str, float]] = None):
     """A formula in floats: a bool, or a bool array.
 
     With ``tol`` > 0 comparisons are read up to rounding, at the scale of
@@ -121,7 +125,7 @@ def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0):
         a, b = fterm(f.left, env), fterm(f.right, env)
         with np.errstate(invalid="ignore"):
             if tol:
-                slack = tol * (fmag(f.left, env) + fmag(f.right, env))
+                slack = tol * (fmag(f.left, env, scale) + fmag(f.right, env, scale))
                 if f.op == "<=":
                     return np.less_equal(a, b + slack)
                 if f.op == ">=":
@@ -135,16 +139,16 @@ def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0):
                 return np.greater(np.abs(a - b), slack)
             return _FCMP[f.op](a, b)
     if isinstance(f, ir.Not):
-        return np.logical_not(fformula(f.arg, env, tol))
+        return np.logical_not(fformula(f.arg, env, tol, scale))
     if isinstance(f, ir.And):
-        return np.logical_and(fformula(f.left, env, tol), fformula(f.right, env, tol))
+        return np.logical_and(fformula(f.left, env, tol, scale), fformula(f.right, env, tol, scale))
     if isinstance(f, ir.Or):
-        return np.logical_or(fformula(f.left, env, tol), fformula(f.right, env, tol))
+        return np.logical_or(fformula(f.left, env, tol, scale), fformula(f.right, env, tol, scale))
     if isinstance(f, ir.Imply):
-        return np.logical_or(np.logical_not(fformula(f.left, env, tol)),
-                             fformula(f.right, env, tol))
+        return np.logical_or(np.logical_not(fformula(f.left, env, tol, scale)),
+                             fformula(f.right, env, tol, scale))
     if isinstance(f, ir.Equiv):
-        return np.equal(fformula(f.left, env, tol), fformula(f.right, env, tol))
+        return np.equal(fformula(f.left, env, tol, scale), fformula(f.right, env, tol, scale))
     raise NotSimulable(f"cannot simulate a {type(f).__name__} formula")
 
 

@@ -270,6 +270,8 @@ def onset(trace: Trace, i: int, f: ir.Formula) -> float:
             hi = mid
         else:
             lo = mid
+    if hi <= 1e-9 * max(1.0, p.time - t0):
+        return t0                   # from the flow's start, up to rounding
     return t0 + hi
 
 

@@ -281,8 +281,9 @@ def _slack(c: ir.Cmp, env):
 
 def _minima(slack, ts) -> List[float]:
     """Times of the interior local minima of ``slack`` over the samples
-    ``ts``, each refined by a bounded scalar minimisation (scipy)."""
-    from scipy.optimize import minimize_scalar
+    ``ts``, each refined by zooming in on a vectorised grid (three rounds of
+    33 points: about 1e-4 of a sample spacing, in 3 calls rather than the
+    30 of a scalar minimiser)."""
     with np.errstate(all="ignore"):
         s = np.broadcast_to(slack(ts), np.shape(ts))
     if len(ts) < 3 or not np.isfinite(s).all():
@@ -291,12 +292,17 @@ def _minima(slack, ts) -> List[float]:
     out = []
     for k in idx[:8]:                      # a few dips at most: this is for plots and replays
         lo, hi = float(ts[k - 1]), float(ts[k + 1])
-        try:
-            r = minimize_scalar(lambda t: float(slack(np.array([t]))[0]), bounds=(lo, hi),
-                                method="bounded", options={"xatol": (hi - lo) * 1e-9})
-            out.append(float(r.x))
-        except (ValueError, FloatingPointError):
-            out.append(float(ts[k]))
+        best = float(ts[k])
+        for _ in range(3):
+            grid = np.linspace(lo, hi, 33)
+            with np.errstate(all="ignore"):
+                v = np.broadcast_to(slack(grid), np.shape(grid))
+            if not np.isfinite(v).all():
+                break
+            j = int(np.argmin(v))
+            best = float(grid[j])
+            lo, hi = float(grid[max(j - 1, 0)]), float(grid[min(j + 1, 32)])
+        out.append(best)
     return out
 
 
@@ -380,7 +386,7 @@ class Simulator:
         env = run.env
         xs = [x for x, _ in a.eqs]
         dom = a.domain if a.domain is not None else ir.TrueF()
-        if not _holds(dom, env, DOMAIN_TOL):
+        if not _holds(dom, env, 0.0 if self.fast else DOMAIN_TOL):
             return None                       # an ODE whose domain is false has no run
         ins = inputs_of(a)
         for n in ins:

@@ -1,0 +1,375 @@
+"""Hypothesis search for unsafe runs of a model: an independent check of
+every proof, and a fast way to find real crossings.
+
+The engine (this module) is apart from the strategies it draws with
+(``_Draws``): Hypothesis chooses the constants and the initial state, then
+every open decision of the run as the simulator meets it: which
+alternative of a ``++``, the value of an ``x := *`` (several candidates, so
+that the simulator's backtracking finds one that passes the next test),
+how long an ODE runs (until its domain ends, which is where the
+event-triggered models live, or a drawn fraction of the horizon), and how
+many loop iterations. A run whose end-capable states break the
+postcondition (or the annotated loop invariant) beyond rounding is a
+candidate; Hypothesis shrinks it to few iterations and round numbers, and
+the shrunk run is re-checked rigorously (``replay.confirm_point``: exact
+rationals, or mpmath intervals with the domain checked on the whole flow).
+Only a confirmed violation of the postcondition from a state satisfying the
+assumptions is a counterexample; one that does not confirm is reported as
+a numerical artefact.
+
+Initial states are drawn per variable from small rationals, with the sign
+and order facts of the assumptions (``x > 0``, ``y >= x``) used to draw in
+range, and the rest filtered; the acceptance rate is measured and
+reported. The engine never proves anything: "no violation in N runs" is
+said as such.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+from hypothesis import HealthCheck, Phase, given, settings, seed as hseed
+from hypothesis import strategies as st
+from hypothesis.errors import Unsatisfiable
+
+from ..backends import z3backend
+from ..frontend import ir
+from ..frontend.walk import conjuncts, free_symbols
+from .arith import NotRigorous, NotSimulable, fformula, rformula
+from .simulate import DOMAIN_TOL, Decisions, Simulator, Trace, problem_parts
+
+DEFAULT_EXAMPLES = 200
+DEFAULT_DEPTH = 3
+DEFAULT_SEED = 0
+HORIZON = 10.0
+ZERO_TOL = 1e-12        # relative to the largest quantity of a run: indistinguishable from 0
+FUZZ_TOL = 1e-9         # relative to the run's scale: what float flows cannot tell apart
+
+_SMALL = [Fraction(n) for n in (0, 1, 2, 3, 5, 10)] + [Fraction(1, 2), Fraction(1, 4),
+                                                      Fraction(3, 2), Fraction(1, 10)]
+
+
+class _FloatOnly(Exception):
+    """A violation seen in floating point that the rigorous re-check does
+    not confirm (a run through an event surface, a boundary touched)."""
+
+    def __init__(self, kind: str, values, trace: Trace, index: int, why: str):
+        super().__init__(kind)
+        self.kind, self.values, self.trace, self.index, self.why = kind, values, trace, index, why
+
+
+class _Found(Exception):
+    """Raised inside the Hypothesis test on a violation, so that it shrinks."""
+
+    def __init__(self, kind: str, values, trace: Trace, index: int):
+        super().__init__(kind)
+        self.kind, self.values, self.trace, self.index = kind, values, trace, index
+
+
+def _magnitudes():
+    """Rationals a person reads easily first (Hypothesis shrinks towards the
+    first alternatives and small integers), then finer ones."""
+    return st.one_of(st.sampled_from(_SMALL),
+                     st.fractions(min_value=0, max_value=20, max_denominator=100))
+
+
+def _signed():
+    return st.one_of(_magnitudes(), _magnitudes().map(lambda q: -q))
+
+
+def _sign_facts(assumptions: Optional[ir.Formula]) -> Dict[str, str]:
+    """Which names the assumptions make positive or non-negative."""
+    out: Dict[str, str] = {}
+    if assumptions is None:
+        return out
+    for c in conjuncts(assumptions):
+        if not isinstance(c, ir.Cmp):
+            continue
+        for var, other, op in ((c.left, c.right, c.op), (c.right, c.left, _flip(c.op))):
+            if isinstance(var, ir.Var) and isinstance(other, ir.Number) and other.value == 0:
+                if op == ">":
+                    out[var.name] = "pos"
+                elif op == ">=" and out.get(var.name) != "pos":
+                    out[var.name] = "nonneg"
+    return out
+
+
+def _flip(op: str) -> str:
+    return {"<": ">", ">": "<", "<=": ">=", ">=": "<="}.get(op, op)
+
+
+class _Draws(Decisions):
+    """Decisions drawn by Hypothesis (its ``data`` object)."""
+
+    def __init__(self, data, depth: int, tries: int = 3):
+        self.data, self.depth, self.tries = data, depth, tries
+        self.steps = 0
+
+    def choice(self, n, node, env):
+        first = self.data.draw(st.integers(1, n), label="choice")
+        return [first] + [k for k in range(1, n + 1) if k != first]
+
+    def value(self, var, env):
+        return [self.data.draw(_signed(), label=f"{var} := *") for _ in range(self.tries)]
+
+    def duration(self, ode, env, last):
+        self.steps += 1
+        how = self.data.draw(st.sampled_from(["domain end", "fraction"]), label="flow")
+        if how == "domain end":
+            return None
+        return float(self.data.draw(st.fractions(0, 1, max_denominator=100), label="t")) * HORIZON
+
+    def iterations(self, loop):
+        return self.data.draw(st.integers(1, self.depth), label="iterations")
+
+
+@dataclass(frozen=True)
+class Violation:
+    kind: str                            # "postcondition" | "invariant"
+    confirmed: bool                      # re-checked rigorously
+    explanation: str
+    values: Tuple[Tuple[str, Fraction], ...]   # constants and initial state
+    trace: Trace = field(compare=False, repr=False)
+    violated: str = ""
+    at_time: float = 0.0
+
+
+@dataclass(frozen=True)
+class FuzzResult:
+    file: str
+    entry: str
+    examples: int                        # runs tried (accepted initial states)
+    drawn: int                           # initial states drawn (accepted or not)
+    steps: int                           # flows simulated
+    seconds: float
+    seed: int
+    violation: Optional[Violation] = None
+    artefacts: int = 0                   # float violations that did not confirm
+    message: str = ""
+
+    @property
+    def acceptance(self) -> float:
+        return self.examples / self.drawn if self.drawn else 0.0
+
+
+def _loop_invariant(program: ir.Program) -> Optional[ir.Formula]:
+    loops = [program] if isinstance(program, ir.Loop) else []
+    if isinstance(program, ir.Seq):
+        a, rest = program.first, program.second
+        while True:
+            if isinstance(a, ir.Loop):
+                loops.append(a)
+            if not isinstance(rest, ir.Seq):
+                if isinstance(rest, ir.Loop):
+                    loops.append(rest)
+                break
+            a, rest = rest.first, rest.second
+    if len(loops) != 1 or not loops[0].invariants:
+        return None
+    inv = loops[0].invariants[0]
+    for f in loops[0].invariants[1:]:
+        inv = ir.And(inv, f)
+    return inv
+
+
+def _first_false(f: Optional[ir.Formula], trace: Trace, ends: List[int]) -> Optional[int]:
+    """The first end-capable point where ``f`` fails beyond rounding, all
+    points evaluated at once (numpy arrays)."""
+    if f is None or not ends:
+        return None
+    names = {k for i in ends for k, _ in trace.points[i].state}
+    env = {}
+    for n in names:
+        env[n] = np.array([float(dict(trace.points[i].state).get(n, np.nan)) for i in ends])
+    # each value's rounding is that of the largest it took in the run, and a
+    # value below the rounding of the run's largest quantity is zero (w = 0
+    # held exactly is computed as -7e-18 by a closed form with u/c in it)
+    scale = {n: float(np.nanmax(np.abs(v))) if np.isfinite(v).any() else 0.0
+             for n, v in env.items()}
+    floor = ZERO_TOL * max([1.0] + [x for x in scale.values() if np.isfinite(x)])
+    env = {n: np.where(np.abs(v) < floor, 0.0, v) for n, v in env.items()}
+    ok = np.broadcast_to(np.asarray(fformula(f, env, FUZZ_TOL, scale), dtype=bool),
+                         (len(ends),))
+    bad = np.nonzero(~ok)[0]
+    return ends[int(bad[0])] if len(bad) else None
+
+
+def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED,
+               depth: int = DEFAULT_DEPTH, file: str = "", invariant: bool = True,
+               deadline_s: Optional[float] = None) -> FuzzResult:
+    """Search ``model``'s Problem for a run violating its postcondition (or
+    its annotated loop invariant) with ``examples`` Hypothesis examples."""
+    from . import replay as rp
+    t0 = time.perf_counter()
+    parts = problem_parts(model.problem)
+    if parts is None:
+        return FuzzResult(file, model.name, 0, 0, 0, 0.0, seed,
+                          message="not fuzzed: the Problem is not assumptions -> [program] post")
+    assumptions, program, post = parts
+    inv = _loop_invariant(program) if invariant else None
+    names = sorted((set(model.constants) | set(model.state_vars) | free_symbols(assumptions))
+                   - set(model.functions))
+    signs = _sign_facts(assumptions)
+    stats = {"drawn": 0, "accepted": 0, "steps": 0, "artefacts": 0, "repaired": 0, "boundary": 0}
+    found: List[_Found] = []
+    artefacts: list = []
+
+    def value_for(n):
+        s = signs.get(n)
+        if s == "pos":
+            return _magnitudes().filter(lambda q: q > 0)
+        if s == "nonneg":
+            return _magnitudes()
+        return _signed()
+
+    strategies = {n: value_for(n) for n in names}
+
+    boundaries = [c for c in conjuncts(assumptions)
+                  if isinstance(c, ir.Cmp) and c.op in ("<=", ">=")]
+
+    def solve_for(values, x, extra=()):
+        fixed = [ir.Cmp("=", ir.Var(n), ir.Number(v)) for n, v in sorted(values.items())
+                 if n != x]
+        res = z3backend.check_valid(tuple(fixed) + (assumptions,) + tuple(extra), ir.FalseF(),
+                                    0.5)
+        if res.status != "invalid" or res.approximate:
+            return None
+        got = dict(res.model).get(x)
+        if got is None or got.rational is None:
+            return None
+        out = dict(values)
+        out[x] = got.rational
+        return out
+
+    def on_boundary(values, data):
+        """A start on the boundary of a non-strict assumption (M = d for
+        M <= d): where event-triggered models switch, and where their bugs
+        live. One drawn variable is solved for with Z3."""
+        c = data.draw(st.sampled_from(boundaries), label="boundary")
+        free = sorted(free_symbols(c) & set(values))
+        if not free:
+            return None
+        x = data.draw(st.sampled_from(free), label="solve for")
+        return solve_for(values, x, (ir.Cmp("=", c.left, c.right),))
+
+    def repaired(values, data):
+        """Where a drawn state misses the assumptions, free one variable of
+        a failing conjunct (drawn) and let Z3 solve the assumptions for it
+        with the others fixed: most draws then become usable."""
+        bad = []
+        for c in conjuncts(assumptions):
+            try:
+                if rformula(c, values) is not True:
+                    bad.append(c)
+            except (NotRigorous, NotSimulable, ZeroDivisionError):
+                return None
+        free = sorted({x for c in bad for x in free_symbols(c)} & set(values))
+        if not free:
+            return None
+        x = data.draw(st.sampled_from(free), label="solve for")
+        return solve_for(values, x)
+
+    @settings(max_examples=examples, database=None, deadline=None, derandomize=False,
+              phases=[Phase.generate, Phase.shrink], report_multiple_bugs=True,
+              suppress_health_check=list(HealthCheck))
+    @hseed(seed)
+    @given(st.fixed_dictionaries(strategies), st.data())
+    def search(values, data):
+        stats["drawn"] += 1
+        if boundaries and data.draw(st.integers(0, 2), label="start on a boundary") == 2:
+            b = on_boundary(values, data)
+            if b is not None:
+                values = b
+                stats["boundary"] += 1
+        try:
+            ok = rformula(assumptions, values)
+        except (NotRigorous, NotSimulable, ZeroDivisionError):
+            ok = None
+        if ok is not True:
+            values = repaired(values, data) if ok is False else None
+            if values is None:
+                from hypothesis import assume
+                assume(False)
+            stats["repaired"] += 1
+        stats["accepted"] += 1
+        draws = _Draws(data, depth)
+        try:
+            sim = Simulator(draws, HORIZON, numeric=False, fast=True)
+            sim.plot_points = 24           # the closest approaches are added (watch)
+            sim.watch = tuple(x for x in (post, inv) if x is not None)
+            trace = sim.run(program, dict(values),
+                                                                   draws.iterations(None)
+                                                                   if isinstance(program,
+                                                                                 ir.Loop)
+                                                                   else 1)
+        except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError):
+            return
+        finally:
+            stats["steps"] += draws.steps
+        ends = [i for i, p in enumerate(trace.points) if p.end]
+        for kind, f in (("postcondition", post), ("invariant", inv)):
+            i = _first_false(f, trace, ends)
+            if i is not None:
+                # confirmed here, so that Hypothesis shrinks real violations
+                # only, never towards a float artefact on a boundary
+                ok, why, _ = rp.confirm_point(program, dict(values), trace, i, f)
+                if ok:
+                    raise _Found(kind, values, trace, i)
+                # a float-only violation is a failure too, so that Hypothesis
+                # shrinks it: the smaller runs it tries on the way (fewer
+                # switches on event surfaces, round numbers) often confirm,
+                # and are kept as a failure of their own
+                stats["artefacts"] += 1
+                raise _FloatOnly(kind, values, trace, i, why)
+
+    try:
+        search()
+    except _Found as e:
+        found.append(e)
+    except _FloatOnly as e:
+        artefacts.append((e.kind, e.values, e.trace, e.index, e.why))
+    except BaseExceptionGroup as g:      # several distinct failures: prefer a confirmed one
+        confirmed, other = g.split(_Found)
+        if confirmed is not None:
+            found.append(confirmed.exceptions[0])
+        floats = other.split(_FloatOnly)[0] if other is not None else None
+        if floats is not None:
+            e = floats.exceptions[0]
+            artefacts.append((e.kind, e.values, e.trace, e.index, e.why))
+        rest = other.split(_FloatOnly)[1] if other is not None else None
+        if rest is not None:
+            raise rest
+    except Unsatisfiable as e:
+        import sys as _s; print("DEBUG unsat", e, file=_s.stderr)
+    seconds = time.perf_counter() - t0
+    base = dict(file=file, entry=model.name, examples=stats["accepted"], drawn=stats["drawn"],
+                steps=stats["steps"], seconds=seconds, seed=seed)
+    from .replay import _failing_conjunct
+    if not found:
+        if not artefacts:
+            return FuzzResult(**base)
+        kind, values, trace, i, why = artefacts[0]
+        f = post if kind == "postcondition" else inv
+        p = trace.points[i]
+        what = _failing_conjunct(f, {k: float(v) for k, v in p.state})
+        expl = (f"a float run violates `{what}` ({kind}) at t = {p.time:.6g}, but the rigorous "
+                f"re-check does not confirm it ({why}): a numerical artefact")
+        return FuzzResult(**base, artefacts=stats["artefacts"], message=expl)
+    e = found[0]
+    f = post if e.kind == "postcondition" else inv
+    p = e.trace.points[e.index]
+    what = _failing_conjunct(f, {k: float(v) for k, v in p.state})
+    ok, why, _ = rp.confirm_point(program, dict(e.values), e.trace, e.index, f)
+    when = rp.onset(e.trace, e.index, f)
+    vals = tuple(sorted(e.values.items()))
+    if ok:
+        expl = (f"from a state satisfying the Problem's assumptions the run violates "
+                f"`{what}` ({e.kind}) from t = {when:.6g}; confirmed {why}")
+    else:                      # cannot happen: only confirmed finds are raised
+        expl = f"the shrunk run no longer confirms ({why})"
+    return FuzzResult(**base, violation=Violation(e.kind, ok, expl, vals, e.trace, what, when),
+                      artefacts=stats["artefacts"])

@@ -1,0 +1,148 @@
+"""``python -m drillsmt fuzz PATH...``: Hypothesis search for unsafe runs.
+
+What it is for: an independent check of every proof (a proved model must
+have no confirmed violation) and a fast way to find real crossings in a
+model that does not prove. The engine is ``dynamics.fuzz``; this module
+reads the files, prints, writes JSON and reports.
+
+What it must never do: say a model is safe. "No violation in N runs" is
+what it reports; only ``check`` proves. A violation is called real only
+after the rigorous re-check (``dynamics.replay.confirm_point``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import List
+
+from .checker import read_text
+from .errors import DrillsmtError
+from .frontend.elaborate import elaborate
+from .frontend.parser import parse_archive
+from .verdict import EXIT_ERROR
+
+EXIT_NONE, EXIT_FOUND = 0, 1
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    from .dynamics import fuzz as fz     # light: hypothesis is imported there
+    p = subparsers.add_parser("fuzz", help="search for runs that violate the postcondition "
+                                           "or the loop invariant (Hypothesis)")
+    p.add_argument("paths", nargs="+", metavar="PATH",
+                   help="'all' (the models in encodings/), .kyx files or directories")
+    p.add_argument("--examples", type=int, default=fz.DEFAULT_EXAMPLES, metavar="N",
+                   help=f"Hypothesis examples per entry (default {fz.DEFAULT_EXAMPLES})")
+    p.add_argument("--seed", type=int, default=fz.DEFAULT_SEED, metavar="S",
+                   help=f"Hypothesis seed (default {fz.DEFAULT_SEED})")
+    p.add_argument("--depth", type=int, default=fz.DEFAULT_DEPTH, metavar="K",
+                   help=f"most loop iterations per run (default {fz.DEFAULT_DEPTH})")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.add_argument("--report", metavar="DIR", help="write a report per violation found")
+    return p
+
+
+def _entries(paths):
+    from .cli import _paths
+    for path in _paths(paths):
+        text = read_text(path)
+        archive = parse_archive(text, path)
+        for e in archive.entries:
+            yield path, elaborate(e, path, text, archive.shared_definitions)
+
+
+def result_json(r) -> dict:
+    v = r.violation
+    return {
+        "file": r.file, "entry": r.entry, "seed": r.seed, "examples": r.examples,
+        "drawn": r.drawn, "acceptance": round(r.acceptance, 4), "steps": r.steps,
+        "seconds": round(r.seconds, 3), "artefacts": r.artefacts,
+        "message": r.message,
+        "violation": None if v is None else {
+            "kind": v.kind, "confirmed": v.confirmed, "explanation": v.explanation,
+            "violated": v.violated, "at": v.at_time,
+            "values": {k: str(x) for k, x in v.values},
+            "trace": [{"time": p.time, "state": {k: float(x) for k, x in p.state},
+                       "label": p.label} for p in v.trace.points],
+        },
+    }
+
+
+def result_text(r) -> str:
+    head = f"== {r.entry}  [{r.file}]"
+    stats = (f"{r.examples} runs from {r.drawn} drawn initial states (acceptance "
+             f"{100 * r.acceptance:.0f}%), {r.steps} flows, seed {r.seed}, {r.seconds:.1f} s")
+    v = r.violation
+    if v is None:
+        lines = [head, f"   no violation found in {stats} (this is not a proof)"]
+        if r.message:
+            lines.append(f"   {r.message}")
+        return "\n".join(lines)
+    lines = [head, f"   VIOLATION of the {v.kind}: {v.explanation}", f"   after {stats}",
+             "   initial state (shrunk): " + ", ".join(f"{k} = {x}" for k, x in v.values)]
+    from .explain import decisions
+    ds = decisions(v.trace)
+    if ds:
+        lines.append("   run: " + "; ".join(ds))
+    return "\n".join(lines)
+
+
+def _report(model, r, directory: str) -> List[str]:
+    """The same report as ``check --report``, for the fuzzed run."""
+    from .backends.z3backend import Value, _decimal
+    from .dynamics import replay as rp
+    from .dynamics.simulate import problem_parts
+    from .logic.obligations import Obligation, Replay
+    from .report import report_names, write_entry_report
+    from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
+    from .dynamics.fuzz import _loop_invariant
+    v = r.violation
+    assumptions, program, post = problem_parts(model.problem)
+    inv = _loop_invariant(program)
+    ob = Obligation("F1", "fuzz", "a run found by fuzz", (assumptions,), post,
+                    replay=Replay(program, (), (), inv, post, assumptions))
+    state = tuple((k, Value(str(x), _decimal(x), x)) for k, x in v.values)
+    genuine = v.confirmed and v.kind == "postcondition"
+    cls = rp.GENUINE if genuine else rp.STEP if v.confirmed else rp.NONE
+    cex = Counterexample("F1", ob.branch, state, genuine, v.explanation,
+                         tuple(k for k, _ in state), (), cls, v.explanation, v.trace, v.violated)
+    verdict = Verdict.REFUTED if genuine else Verdict.UNPROVED
+    e = EntryResult(r.file, r.entry, verdict, r.seconds, f"fuzz: {v.explanation}",
+                    (ObligationResult(ob, "invalid", 0.0, "", state),), cex)
+    [base] = report_names([e])
+    return write_entry_report(e, directory, base)
+
+
+def main(args) -> int:
+    from .dynamics import fuzz as fz
+    if args.examples < 1 or args.depth < 1:
+        print("drillsmt: error: --examples and --depth must be at least 1", file=sys.stderr)
+        return EXIT_ERROR
+    if args.report is not None:
+        from .report import ReportError, prepare_dir
+        try:
+            prepare_dir(args.report)
+        except ReportError as e:
+            print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
+    results, rc = [], EXIT_NONE
+    try:
+        for path, model in _entries(args.paths):
+            r = fz.fuzz_model(model, args.examples, args.seed, args.depth, path)
+            results.append(r)
+            if r.violation is not None and r.violation.confirmed:
+                rc = EXIT_FOUND
+                if args.report is not None:
+                    _report(model, r, args.report)
+            if not args.json:
+                print(result_text(r), flush=True)
+    except DrillsmtError as e:
+        print(f"drillsmt: error: {e}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    if args.json:
+        print(json.dumps({"results": [result_json(r) for r in results]}, sort_keys=True))
+    return rc

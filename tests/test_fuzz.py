@@ -1,0 +1,61 @@
+"""``fuzz``: Hypothesis search for unsafe runs, confirmed rigorously.
+
+The cross-check: a model that ``check`` proves must have no confirmed
+violation; a disagreement is a bug in one of them and fails the suite."""
+
+import json
+
+import pytest
+
+from drillsmt import checker, cli
+from drillsmt.dynamics import fuzz
+from drillsmt.frontend.elaborate import elaborate
+from drillsmt.frontend.parser import parse_archive
+from drillsmt.verdict import Verdict
+
+
+def _model(path):
+    text = checker.read_text(path)
+    archive = parse_archive(text, path)
+    return elaborate(archive.entries[0], path, text, archive.shared_definitions)
+
+
+@pytest.mark.parametrize("name", ["1-basic-motion", "2-angular-motion", "3-friction",
+                                  "4-time-triggered"])
+def test_a_proved_model_has_no_confirmed_violation(name):
+    path = f"encodings/{name}.kyx"
+    [r] = checker.check_file(path)
+    assert r.verdict is Verdict.PROVED
+    f = fuzz.fuzz_model(_model(path), examples=30, seed=0, depth=3, file=path)
+    assert f.violation is None or not f.violation.confirmed, f.violation.explanation
+    assert f.examples > 0 and 0 < f.acceptance <= 1 and f.drawn >= f.examples
+
+
+def test_a_proof_only_failure_has_no_confirmed_violation():
+    path = "encodings/flawed/4-without-coasting-cut.kyx"
+    f = fuzz.fuzz_model(_model(path), examples=30, seed=0, depth=3, file=path)
+    assert f.violation is None or not f.violation.confirmed
+
+
+def test_fuzz_finds_and_shrinks_the_half_brake_crossing(capsys):
+    """Braking at B/2 from the stopping surface: the drill stops at
+    pos + vel^2/B, past d. Hypothesis shrinks the run to round numbers."""
+    rc = cli.main(["fuzz", "encodings/flawed/1-brake-half-B.kyx", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 1
+    [r] = out["results"]
+    v = r["violation"]
+    assert v["confirmed"] and v["kind"] == "postcondition" and r["seed"] == 0
+    vals = {k: x for k, x in v["values"].items()}
+    assert all("/" not in x or len(x) <= 4 for x in vals.values()), vals
+    # the run really crosses: from the start, pos + vel^2/(2B) ends above d
+    end = v["trace"][-1]["state"]
+    assert end["vel"] ** 2 / (2 * end["B"]) > end["d"] - end["pos"]
+    times = [p["time"] for p in v["trace"]]
+    assert times == sorted(times)
+
+
+def test_fuzz_of_a_proved_model_exits_0_and_says_it_is_no_proof(capsys):
+    rc = cli.main(["fuzz", "encodings/2-angular-motion.kyx", "--examples", "20"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "no violation found" in out and "not a proof" in out and "seed 0" in out
