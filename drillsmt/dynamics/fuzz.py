@@ -150,6 +150,9 @@ class FuzzResult:
     violation: Optional[Violation] = None
     artefacts: int = 0                   # float violations that did not confirm
     message: str = ""
+    # runs and seconds to the first confirmed violation, before shrinking
+    examples_to_find: Optional[int] = None
+    seconds_to_find: Optional[float] = None
 
     @property
     def acceptance(self) -> float:
@@ -318,6 +321,8 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
                 # only, never towards a float artefact on a boundary
                 ok, why, _ = rp.confirm_point(program, dict(values), trace, i, f)
                 if ok:
+                    if "first" not in stats:        # before shrinking: the cost of a find
+                        stats["first"] = (stats["accepted"], time.perf_counter() - t0)
                     raise _Found(kind, values, trace, i)
                 # a float-only violation is a failure too, so that Hypothesis
                 # shrinks it: the smaller runs it tries on the way (fewer
@@ -371,5 +376,7 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
                 f"`{what}` ({e.kind}) from t = {when:.6g}; confirmed {why}")
     else:                      # cannot happen: only confirmed finds are raised
         expl = f"the shrunk run no longer confirms ({why})"
+    first = stats.get("first", (None, None))
     return FuzzResult(**base, violation=Violation(e.kind, ok, expl, vals, e.trace, what, when),
-                      artefacts=stats["artefacts"])
+                      artefacts=stats["artefacts"], examples_to_find=first[0],
+                      seconds_to_find=first[1])

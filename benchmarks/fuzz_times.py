@@ -1,0 +1,54 @@
+"""Runs and seconds to the first confirmed violation, per flawed variant.
+
+    python benchmarks/fuzz_times.py [--seeds N] [--examples N]
+
+For each archive in encodings/flawed, fuzzes with seeds 0..N-1 (default 3)
+and the default example budget, and prints a Markdown table: how many
+seeds found a confirmed violation, and the median runs and seconds to the
+first one (before shrinking), over the seeds that found one.
+"""
+
+import argparse
+import glob
+import os
+import statistics
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from drillsmt import checker  # noqa: E402
+from drillsmt.dynamics import fuzz  # noqa: E402
+from drillsmt.frontend.elaborate import elaborate  # noqa: E402
+from drillsmt.frontend.parser import parse_archive  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--examples", type=int, default=fuzz.DEFAULT_EXAMPLES)
+    args = ap.parse_args()
+    print(f"seeds 0..{args.seeds - 1}, {args.examples} examples each, depth "
+          f"{fuzz.DEFAULT_DEPTH}\n")
+    print("| file | expected | found (seeds) | median runs to find | median s to find |")
+    print("|---|---|---:|---:|---:|")
+    for path in sorted(glob.glob(os.path.join(ROOT, "encodings", "flawed", "*.kyx"))):
+        text = checker.read_text(path)
+        archive = parse_archive(text, path)
+        model = elaborate(archive.entries[0], path, text, archive.shared_definitions)
+        expected = "refuted" if "Expected: refuted" in text else "unproved"
+        runs, secs = [], []
+        for seed in range(args.seeds):
+            r = fuzz.fuzz_model(model, args.examples, seed, fuzz.DEFAULT_DEPTH, path)
+            if r.violation is not None and r.violation.confirmed:
+                runs.append(r.examples_to_find)
+                secs.append(r.seconds_to_find)
+        med_r = f"{statistics.median(runs):.0f}" if runs else "-"
+        med_s = f"{statistics.median(secs):.2f}" if secs else "-"
+        print(f"| `{os.path.basename(path)}` | {expected} | {len(runs)}/{args.seeds} | "
+              f"{med_r} | {med_s} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
