@@ -59,3 +59,38 @@ def test_fuzz_of_a_proved_model_exits_0_and_says_it_is_no_proof(capsys):
     rc = cli.main(["fuzz", "encodings/2-angular-motion.kyx", "--examples", "20"])
     out = capsys.readouterr().out
     assert rc == 0 and "no violation found" in out and "not a proof" in out and "seed 0" in out
+
+
+def _batch(path, lanes=2000, iterations=5):
+    import numpy as np
+    from fractions import Fraction
+    from drillsmt.dynamics import batch, replay
+    from drillsmt.dynamics.simulate import Given, Simulator, problem_parts
+    m = _model(path)
+    assumptions, program, post = problem_parts(m.problem)
+    names = sorted(set(m.constants) | set(m.state_vars))
+    env, started = batch.initial_states(names, assumptions, lanes, np.random.default_rng(0))
+    r = batch.BatchSimulator(lanes, 0).run(program, env, started, iterations, post)
+    confirmed = 0
+    for lane in np.nonzero(r.violated)[0][:5]:
+        vals = {n: Fraction(float(env[n][lane])) for n in names}
+        tr = Simulator(Given(r.decisions(int(lane))), 10.0, numeric=False).run(program, vals,
+                                                                              iterations)
+        bad = [i for i, p in enumerate(tr.points)
+               if p.end and replay._robustly_false(post, {k: float(v) for k, v in p.state})]
+        if bad and replay.confirm_point(program, vals, tr, bad[0], post)[0]:
+            confirmed += 1
+    return r, confirmed
+
+
+def test_batch_candidates_replay_and_confirm_one_by_one():
+    """Lanes of the batch simulator that break the postcondition are re-run
+    alone from their recorded decisions and confirmed rigorously."""
+    r, confirmed = _batch("encodings/flawed/2-torque-without-stopping-condition.kyx")
+    assert r.violated.sum() > 0 and confirmed > 0
+    assert not (r.violated & ~r.started).any()
+
+
+def test_batch_finds_nothing_in_a_proved_model():
+    r, confirmed = _batch("encodings/2-angular-motion.kyx")
+    assert r.alive.sum() > 100 and confirmed == 0
