@@ -40,6 +40,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help=f"most loop iterations per run (default {fz.DEFAULT_DEPTH})")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.add_argument("--report", metavar="DIR", help="write a report per violation found")
+    p.add_argument("--batch", type=int, metavar="LANES", default=0,
+                   help="a campaign of LANES random runs in one vectorised simulation "
+                        "instead of Hypothesis (candidates are confirmed one by one)")
     return p
 
 
@@ -116,7 +119,7 @@ def _report(model, r, directory: str) -> List[str]:
 
 def main(args) -> int:
     from .dynamics import fuzz as fz
-    if args.examples < 1 or args.depth < 1:
+    if args.examples < 1 or args.depth < 1 or args.batch < 0:
         print("drillsmt: error: --examples and --depth must be at least 1", file=sys.stderr)
         return EXIT_ERROR
     if args.report is not None:
@@ -129,7 +132,10 @@ def main(args) -> int:
     results, rc = [], EXIT_NONE
     try:
         for path, model in _entries(args.paths):
-            r = fz.fuzz_model(model, args.examples, args.seed, args.depth, path)
+            if args.batch:
+                r = fz.batch_campaign(model, args.batch, args.seed, args.depth, path)
+            else:
+                r = fz.fuzz_model(model, args.examples, args.seed, args.depth, path)
             results.append(r)
             if r.violation is not None and r.violation.confirmed:
                 rc = EXIT_FOUND

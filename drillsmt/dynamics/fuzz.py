@@ -380,3 +380,61 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
     return FuzzResult(**base, violation=Violation(e.kind, ok, expl, vals, e.trace, what, when),
                       artefacts=stats["artefacts"], examples_to_find=first[0],
                       seconds_to_find=first[1])
+
+
+def batch_campaign(model, lanes: int = 4000, seed: int = DEFAULT_SEED,
+                   depth: int = DEFAULT_DEPTH, file: str = "", candidates: int = 10) -> FuzzResult:
+    """``fuzz --batch``: one vectorised run of ``lanes`` random runs
+    (``dynamics.batch``), then up to ``candidates`` lanes that broke the
+    postcondition re-run alone from their recorded decisions and re-checked
+    rigorously; the first confirmed one is the violation."""
+    from . import batch
+    from . import replay as rp
+    from .simulate import Given
+    t0 = time.perf_counter()
+    parts = problem_parts(model.problem)
+    if parts is None:
+        return FuzzResult(file, model.name, 0, 0, 0, 0.0, seed,
+                          message="not fuzzed: the Problem is not assumptions -> [program] post")
+    assumptions, program, post = parts
+    names = sorted((set(model.constants) | set(model.state_vars)) - set(model.functions))
+    rng = np.random.default_rng(seed)
+    env, started = batch.initial_states(names, assumptions, lanes, rng)
+    try:
+        r = batch.BatchSimulator(lanes, seed).run(program, env, started, depth, post)
+    except NotSimulable as e:
+        return FuzzResult(file, model.name, 0, lanes, 0, time.perf_counter() - t0, seed,
+                          message=f"not batched: {e}")
+    found, artefacts = None, 0
+    for lane in np.nonzero(r.violated)[0][:candidates]:
+        vals = {n: Fraction(float(env[n][lane])) for n in names}
+        try:
+            tr = Simulator(Given(r.decisions(int(lane))), HORIZON, numeric=False).run(
+                program, dict(vals), depth)
+        except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError):
+            artefacts += 1
+            continue
+        ends = [i for i, p in enumerate(tr.points) if p.end]
+        i = _first_false(post, tr, ends)
+        ok = False
+        if i is not None:
+            ok, why, _ = rp.confirm_point(program, dict(vals), tr, i, post)
+        if ok:
+            found = (vals, tr, i)
+            break
+        artefacts += 1
+    base = dict(file=file, entry=model.name, examples=int(started.sum()), drawn=lanes,
+                steps=r.steps, seconds=time.perf_counter() - t0, seed=seed, artefacts=artefacts)
+    if found is None:
+        msg = (f"batch: {int(r.violated.sum())} lanes broke the postcondition in floating "
+               f"point, none of the {artefacts} re-checked confirmed" if r.violated.any() else "")
+        return FuzzResult(**base, message=msg)
+    from .replay import _failing_conjunct
+    vals, tr, i = found
+    p = tr.points[i]
+    what = _failing_conjunct(post, {k: float(v) for k, v in p.state})
+    when = rp.onset(tr, i, post)
+    expl = (f"from a state satisfying the Problem's assumptions the run violates `{what}` "
+            f"(postcondition) from t = {when:.6g}; confirmed {why}")
+    return FuzzResult(**base, violation=Violation("postcondition", True, expl,
+                                                  tuple(sorted(vals.items())), tr, what, when))
