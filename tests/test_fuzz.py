@@ -94,3 +94,12 @@ def test_batch_candidates_replay_and_confirm_one_by_one():
 def test_batch_finds_nothing_in_a_proved_model():
     r, confirmed = _batch("encodings/2-angular-motion.kyx")
     assert r.alive.sum() > 100 and confirmed == 0
+
+
+def test_fuzz_batch_campaign_confirms_the_missing_time_bound(capsys):
+    rc = cli.main(["fuzz", "encodings/flawed/4-no-time-bound.kyx", "--batch", "4000", "--json"])
+    [r] = json.loads(capsys.readouterr().out)["results"]
+    assert rc == 1 and r["violation"]["confirmed"] and r["drawn"] == 4000
+    assert 0 < r["acceptance"] < 1
+    rc = cli.main(["fuzz", "encodings/4-time-triggered.kyx", "--batch", "4000"])
+    assert rc == 0 and "not a proof" in capsys.readouterr().out
