@@ -321,30 +321,29 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     # Replay the solver's models with the true dynamics: a run from an
     # initial state that breaks the postcondition, re-checked rigorously,
     # refutes the Problem even where the proof used cuts.
+    def refuted_by(r, rep, how):
+        replays[r.obligation.id] = rep
+        return EntryResult(file, name, Verdict.REFUTED, seconds,
+                           f"refuted: {how} {r.obligation.id} {r.obligation.rule} on "
+                           f"{r.obligation.branch} with the true dynamics gives a real "
+                           f"counterexample: "
+                           f"{rep.explanation}", tuple(results),
+                           cex_of(r, True, rep.explanation, True), tuple(notes))
+
+    def genuine(rep):
+        return rep is not None and rep.classification == "genuine counterexample" \
+            and rep.confirmed
+
     for r in invalid[:MAX_REPLAYS]:
         rep = replays[r.obligation.id] = _replay(r, constants, explain)
-        if rep is not None and rep.classification == "genuine counterexample" and rep.confirmed:
-            return EntryResult(file, name, Verdict.REFUTED, seconds,
-                               f"refuted: replaying {r.obligation.id} {r.obligation.rule} on "
-                               f"{r.obligation.branch} with the true dynamics gives a real "
-                               f"counterexample: {rep.explanation}", tuple(results),
-                               cex_of(r, True, rep.explanation, True), tuple(notes))
+        if genuine(rep):
+            return refuted_by(r, rep, "replaying")
     for r, rep in _other_models(invalid[:MAX_REPLAYS], replays, constants, explain):
-        if rep.classification == "genuine counterexample" and rep.confirmed:
-            replays[r.obligation.id] = rep
-            return EntryResult(file, name, Verdict.REFUTED, seconds,
-                               f"refuted: replaying another model of {r.obligation.id} "
-                               f"{r.obligation.rule} on {r.obligation.branch} with the true "
-                               f"dynamics gives a real counterexample: {rep.explanation}",
-                               tuple(results), cex_of(r, True, rep.explanation, True), tuple(notes))
+        if genuine(rep):
+            return refuted_by(r, rep, "replaying another model of")
     for r, rep in _searched(invalid, replays, constants, explain, search):
-        if rep.classification == "genuine counterexample" and rep.confirmed:
-            replays[r.obligation.id] = rep
-            return EntryResult(file, name, Verdict.REFUTED, seconds,
-                               f"refuted: a search near the solver's model of {r.obligation.id} "
-                               f"{r.obligation.rule} on {r.obligation.branch} found a real "
-                               f"counterexample: {rep.explanation}",
-                               tuple(results), cex_of(r, True, rep.explanation, True), tuple(notes))
+        if genuine(rep):
+            return refuted_by(r, rep, "a search near the solver's model of")
     if bad:
         first = next((r for r in bad if r.status == "invalid"), bad[0])
         cex = None

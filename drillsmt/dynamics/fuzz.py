@@ -202,8 +202,7 @@ def _first_false(f: Optional[ir.Formula], trace: Trace, ends: List[int]) -> Opti
 
 
 def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED,
-               depth: int = DEFAULT_DEPTH, file: str = "", invariant: bool = True,
-               deadline_s: Optional[float] = None) -> FuzzResult:
+               depth: int = DEFAULT_DEPTH, file: str = "", invariant: bool = True) -> FuzzResult:
     """Search ``model``'s Problem for a run violating its postcondition (or
     its annotated loop invariant) with ``examples`` Hypothesis examples."""
     from . import replay as rp

@@ -44,7 +44,7 @@ from ..logic.obligations import Obligation
 from . import arith
 from .arith import NotRigorous, NotSimulable, fformula, rcmp, rformula, rsympy
 from .flows import TIME, closed_form, inputs_of
-from .simulate import DOMAIN_TOL, Decisions, Given, Point, Simulator, Trace
+from .simulate import DOMAIN_TOL, Decisions, Given, Point, Simulator, Trace, _flatten
 
 GENUINE = "genuine counterexample"
 STEP = "genuine step violation"
@@ -374,12 +374,7 @@ def _run(a, env, src: Given):
         _run(a.first, env, src)
         _run(a.second, env, src)
     elif isinstance(a, ir.Choice):
-        alts = []
-        node = a
-        while isinstance(node, ir.Choice):
-            alts.append(node.left)
-            node = node.right
-        alts.append(node)
+        alts = _flatten(a)
         (k,) = src.choice(len(alts), a, env)
         _run(alts[k - 1], env, src)
     elif isinstance(a, ir.ODE):

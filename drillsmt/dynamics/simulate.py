@@ -265,6 +265,22 @@ def _holds(f: ir.Formula, env, tol: float = 0.0) -> bool:
     return bool(fformula(f, {k: float(v) for k, v in env.items()}, tol))
 
 
+def _refine(holds, lo: float, hi: float):
+    """Narrow [lo, hi], ``holds`` true at lo and false at hi, to the first
+    change: 64-fold per round, vectorised, to float resolution in 9 rounds
+    where bisection needs 60 calls."""
+    for _ in range(9):
+        if not hi > lo or np.nextafter(lo, hi) >= hi:
+            break
+        sub = np.linspace(lo, hi, 65)
+        ok = holds(sub)
+        j = int(np.argmin(ok)) if not ok.all() else 64
+        if j == 0:
+            break
+        lo, hi = sub[j - 1], (sub[j] if j < 64 else hi)
+    return lo, hi
+
+
 def _atoms(f: ir.Formula):
     """The comparisons of ``f`` whose slack can be watched (under and only)."""
     if isinstance(f, ir.And):
@@ -451,17 +467,7 @@ class Simulator:
             elif first is not None:
                 lo, hi = ts[first - 1], ts[first]
             if dip is not None or first is not None:
-                # refine 64-fold per round (vectorised): to float resolution
-                # in 9 rounds where bisection needs 60 calls
-                for _ in range(9):
-                    if not hi > lo or np.nextafter(lo, hi) >= hi:
-                        break
-                    sub = np.linspace(lo, hi, 65)
-                    ok = dom_at(sub)
-                    j = int(np.argmin(ok)) if not ok.all() else 64
-                    if j == 0:
-                        break
-                    lo, hi = sub[j - 1], sub[j] if j < 64 else hi
+                lo, hi = _refine(dom_at, lo, hi)
                 end, stop = lo, "domain"
                 # end where the domain holds without the slack, if a point
                 # close by does: the next flow then starts inside, and float
@@ -470,17 +476,7 @@ class Simulator:
                 strict = strict_at(back)
                 if strict.any() and not strict[-1]:
                     j = int(np.nonzero(strict)[0][-1])
-                    a_, b_ = back[j], back[j + 1]
-                    for _ in range(9):
-                        if np.nextafter(a_, b_) >= b_:
-                            break
-                        sub = np.linspace(a_, b_, 65)
-                        ok = strict_at(sub)
-                        k = int(np.argmin(ok)) if not ok.all() else 64
-                        if k == 0:
-                            break
-                        a_, b_ = sub[k - 1], sub[k] if k < 64 else b_
-                    end = float(a_)
+                    end = float(_refine(strict_at, back[j], back[j + 1])[0])
         if cf is None and flow.end < horizon and stop != "domain":
             stop = "horizon"
         # the times where a watched property comes closest to failing are
