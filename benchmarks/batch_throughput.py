@@ -35,7 +35,8 @@ def measure(path, lanes, iterations):
     assumptions, program, post = problem_parts(m.problem)
     names = sorted(set(m.constants) | set(m.state_vars))
     rng = np.random.default_rng(0)
-    env, started = batch.initial_states(names, assumptions, lanes, rng)
+    init = batch.initial_states(names, assumptions, lanes, rng)
+    env, started = init.env, init.started
     batch.BatchSimulator(8, 0).run(program, {k: v[:8] for k, v in env.items()},
                                    started[:8], 1)                     # warm-up (sympy)
     t = time.perf_counter()
@@ -45,7 +46,7 @@ def measure(path, lanes, iterations):
     t = time.perf_counter()
     steps = 0
     for k, lane in enumerate(starts):
-        vals = {n: Fraction(float(env[n][lane])) for n in names}
+        vals = init.exact(int(lane))
         sim = Simulator(Policy(seed=k, random_order=True, max_duration=None,
                                iterations=iterations), 10.0, numeric=False, fast=True)
         tr = sim.run(program, vals, iterations)

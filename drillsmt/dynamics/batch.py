@@ -164,16 +164,146 @@ class BatchSimulator:
                            [e for e in self.events if e[0] != "violated"])
 
 
-def initial_states(names, assumptions, lanes: int, rng):
-    """Random initial states from small numbers; returns (env, started):
-    the lanes whose state satisfies the assumptions (float check; the
-    rigorous re-check of a candidate checks them again exactly)."""
-    env = {n: rng.choice(_VALUES, lanes) * np.where(rng.random(lanes) < 0.5, 1.0,
-                                                    rng.uniform(0.5, 1.5, lanes))
-           for n in names}
-    started = np.ones(lanes, dtype=bool)
-    if assumptions is not None:
+@dataclass(frozen=True)
+class _Solved:
+    """A conjunct ``L op R`` of the assumptions that is linear in ``var``:
+    ``L - R = a*var + b`` with ``a`` and ``b`` free of ``var``."""
+    conjunct: ir.Formula
+    var: str
+    op: str
+    a: object                          # sympy expressions over the other names
+    b: object
+    fa: object                         # the same, lambdified for numpy lanes
+    fb: object
+
+
+def _solvable(assumptions, names) -> List[_Solved]:
+    """Each comparison of the assumptions solved for one variable it is
+    linear in: the one met in the fewest conjuncts (fixing it breaks the
+    fewest others), ties by name, so the plan is deterministic."""
+    import sympy
+    from ..frontend.walk import conjuncts, free_symbols
+    from .arith import to_sympy
+    cs = [c for c in conjuncts(assumptions) if isinstance(c, ir.Cmp) and c.op != "!="]
+    uses = {n: sum(n in free_symbols(c) for c in cs) for n in names}
+    syms = [sympy.Symbol(n, real=True) for n in names]
+    out = []
+    for c in cs:
+        try:
+            g = sympy.sympify(to_sympy(c.left) - to_sympy(c.right))
+        except (NotSimulable, TypeError, ValueError, ZeroDivisionError):
+            continue
+        for n in sorted(free_symbols(c) & set(names), key=lambda n: (uses[n], n)):
+            x = sympy.Symbol(n, real=True)
+            a = sympy.cancel(sympy.diff(g, x))
+            b = sympy.cancel(g - a * x)
+            if a == 0 or x in a.free_symbols or x in b.free_symbols:
+                continue
+            out.append(_Solved(c, n, c.op, a, b, sympy.lambdify(syms, a, "numpy"),
+                               sympy.lambdify(syms, b, "numpy")))
+            break
+    return out
+
+
+@dataclass
+class InitialStates:
+    """Lanes of initial states: ``env`` the float values the batch runs
+    from, ``started`` the lanes that satisfy the assumptions in floating
+    point, and the repairs applied, so that ``exact`` can rebuild a lane's
+    state in rationals (where the repaired variable sits exactly on the
+    boundary the float lane only approximates)."""
+    names: List[str]
+    drawn: Dict[str, np.ndarray]
+    env: Dict[str, np.ndarray]
+    started: np.ndarray
+    repairs: list                      # (_Solved, lane mask, offsets) in the order applied
+    repaired: int = 0
+
+    def exact(self, lane: int) -> Dict[str, "Fraction"]:
+        """A lane's initial state in rationals: its drawn values, then its
+        repairs redone exactly."""
+        return self.rebuild(self.parameters(lane), lane)
+
+    def parameters(self, lane: int) -> Dict[tuple, "Fraction"]:
+        """What a lane's state is made of: the drawn value of each name
+        (``("draw", name)``) and the distance of each repair it got from
+        its boundary (``("repair", k)``). Shrinking works on these, so that
+        a state solved onto a boundary stays on it."""
+        from fractions import Fraction
+        out = {("draw", n): Fraction(float(self.drawn[n][lane])) for n in self.names}
+        for k, (_, mask, off) in enumerate(self.repairs):
+            if mask[lane]:
+                out[("repair", k)] = Fraction(float(off[lane]))
+        return out
+
+    def rebuild(self, params: Dict[tuple, "Fraction"], lane: int) -> Dict[str, "Fraction"]:
+        import sympy
+        from fractions import Fraction
+        vals = {n: params[("draw", n)] for n in self.names}
+        for k, (s, mask, _) in enumerate(self.repairs):
+            if ("repair", k) not in params:
+                continue
+            sub = {sympy.Symbol(n, real=True): sympy.Rational(v.numerator, v.denominator)
+                   for n, v in vals.items()}
+            try:
+                a, b = sympy.Rational(s.a.xreplace(sub)), sympy.Rational(s.b.xreplace(sub))
+            except (TypeError, ValueError):        # a division by zero at this lane
+                continue
+            if a == 0:
+                continue
+            off = params[("repair", k)]
+            if s.op in ("<", ">") and off == 0:    # a strict bound is never met on it
+                continue
+            vals[s.var] = Fraction(int((-b / a).p), int((-b / a).q)) + off
+        return vals
+
+
+def initial_states(names, assumptions, lanes: int, rng, repair: bool = True) -> InitialStates:
+    """Random initial states from small numbers. Where a lane misses a
+    conjunct of the assumptions that is linear in one of its variables, that
+    variable is solved for, vectorised (``a*x + b op 0``), and set on the
+    boundary (one lane in three, for non-strict comparisons: where the
+    event-triggered models switch) or a drawn distance inside it; three
+    passes over the conjuncts, then the lanes that satisfy all of them in
+    floating point start. A candidate's state is rebuilt exactly
+    (``InitialStates.exact``) and re-checked in rationals before anything
+    is confirmed: this only proposes."""
+    drawn = {n: rng.choice(_VALUES, lanes) * np.where(rng.random(lanes) < 0.5, 1.0,
+                                                      rng.uniform(0.5, 1.5, lanes))
+             for n in names}
+    env = {n: v.copy() for n, v in drawn.items()}
+    repairs: list = []
+    if assumptions is None:
+        return InitialStates(list(names), drawn, env, np.ones(lanes, dtype=bool), repairs)
+
+    def holds(f):
         with np.errstate(all="ignore"):
-            started = np.broadcast_to(np.asarray(fformula(assumptions, env, 0.0), dtype=bool),
-                                      (lanes,)).copy()
-    return env, started
+            return np.broadcast_to(np.asarray(fformula(f, env, 1e-12), dtype=bool),
+                                   (lanes,)).copy()
+
+    plan = _solvable(assumptions, names) if repair else []
+    for _ in range(3 if plan else 0):
+        for s in plan:
+            bad = ~holds(s.conjunct)
+            if not bad.any():
+                continue
+            args = [env[n] for n in names]
+            with np.errstate(all="ignore"):
+                a = np.broadcast_to(np.asarray(s.fa(*args), dtype=float), (lanes,))
+                b = np.broadcast_to(np.asarray(s.fb(*args), dtype=float), (lanes,))
+                root = -b / a
+            dist = rng.choice(_VALUES[1:], lanes) * rng.uniform(0.5, 1.5, lanes)
+            if s.op in ("<=", ">=", "="):
+                dist = np.where((rng.random(lanes) < 1 / 3) | (s.op == "="), 0.0, dist)
+            # a*x + b <= 0 puts x below the root where a > 0, above it where a < 0
+            below = (a > 0) == (s.op in ("<", "<="))
+            off = np.where(below, -dist, dist)
+            fix = bad & np.isfinite(root) & (a != 0)
+            env[s.var] = np.where(fix, root + off, env[s.var])
+            repairs.append((s, fix, off))
+    started = holds(assumptions)
+    touched = np.zeros(lanes, dtype=bool)
+    for _, fix, _ in repairs:
+        touched |= fix
+    return InitialStates(list(names), drawn, env, started, repairs,
+                         int((touched & started).sum()))
