@@ -1,11 +1,13 @@
 """Runs and seconds to the first confirmed violation, per flawed variant.
 
-    python benchmarks/fuzz_times.py [--seeds N] [--examples N]
+    python benchmarks/fuzz_times.py [--seeds N] [--examples N] [--lanes N]
 
-For each archive in encodings/flawed, fuzzes with seeds 0..N-1 (default 3)
-and the default example budget, and prints a Markdown table: how many
-seeds found a confirmed violation, and the median runs and seconds to the
-first one (before shrinking), over the seeds that found one.
+For each archive in encodings/flawed, runs the default fuzz campaign
+(Hypothesis examples, then a batch of lanes when Hypothesis found nothing)
+with seeds 0..N-1 (default 5), and prints a Markdown table: how many seeds
+found a confirmed violation, how many of those the Hypothesis phase found,
+the median runs and seconds to the first find (before shrinking) over the
+seeds that found one, and the median seconds of the whole campaign.
 """
 
 import argparse
@@ -25,28 +27,34 @@ from drillsmt.frontend.parser import parse_archive  # noqa: E402
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--examples", type=int, default=fuzz.DEFAULT_EXAMPLES)
+    ap.add_argument("--lanes", type=int, default=fuzz.DEFAULT_LANES)
     args = ap.parse_args()
-    print(f"seeds 0..{args.seeds - 1}, {args.examples} examples each, depth "
-          f"{fuzz.DEFAULT_DEPTH}\n")
-    print("| file | expected | found (seeds) | median runs to find | median s to find |")
-    print("|---|---|---:|---:|---:|")
+    print(f"seeds 0..{args.seeds - 1}, {args.examples} Hypothesis examples, then "
+          f"{args.lanes} batch lanes; depth {fuzz.DEFAULT_DEPTH}\n")
+    print("| file | expected | found (seeds) | by Hypothesis | median runs to find | "
+          "median s to find | median s per campaign |")
+    print("|---|---|---:|---:|---:|---:|---:|")
     for path in sorted(glob.glob(os.path.join(ROOT, "encodings", "flawed", "*.kyx"))):
         text = checker.read_text(path)
         archive = parse_archive(text, path)
         model = elaborate(archive.entries[0], path, text, archive.shared_definitions)
         expected = "refuted" if "Expected: refuted" in text else "unproved"
-        runs, secs = [], []
+        runs, secs, total, hyp = [], [], [], 0
         for seed in range(args.seeds):
-            r = fuzz.fuzz_model(model, args.examples, seed, fuzz.DEFAULT_DEPTH, path)
+            r = fuzz.fuzz_campaign(model, args.examples, seed, fuzz.DEFAULT_DEPTH, path,
+                                   args.lanes)
+            total.append(r.seconds)
             if r.violation is not None and r.violation.confirmed:
                 runs.append(r.examples_to_find)
                 secs.append(r.seconds_to_find)
+                hyp += r.engine == "hypothesis"
         med_r = f"{statistics.median(runs):.0f}" if runs else "-"
         med_s = f"{statistics.median(secs):.2f}" if secs else "-"
         print(f"| `{os.path.basename(path)}` | {expected} | {len(runs)}/{args.seeds} | "
-              f"{med_r} | {med_s} |", flush=True)
+              f"{hyp}/{len(runs)} | {med_r} | {med_s} | {statistics.median(total):.1f} |",
+              flush=True)
     return 0
 
 

@@ -437,9 +437,12 @@ def salient(r: EntryResult, ob) -> List[str]:
 _CHOICE = re.compile(r"^(.*?) ?choice (\d+) \((.*)\)$")
 
 
-def decisions(trace, branch: str = "") -> List[str]:
-    """The run's decisions in words. Choices are named after the branch's
-    components when the two agree (same number of choices, same picks)."""
+def decisions(trace, branch: str = "", given: str = "the duration of the solver's model",
+              upto=None) -> List[str]:
+    """The run's decisions in words (``upto``: only these, a prefix of the
+    trace's). Choices are named after the branch's components when the two
+    agree (same number of choices, same picks). ``given`` says where a
+    duration that was not the domain's end came from."""
     if trace is None:
         return []
     comps = [m for m in (_CHOICE.match(s) for s in branch.split(" / ")) if m]
@@ -449,7 +452,7 @@ def decisions(trace, branch: str = "") -> List[str]:
     flows = iter(trace.flows)
     k = 0
     out = []
-    for d in trace.decisions:
+    for d in (trace.decisions if upto is None else upto):
         if d[0] == "choice":
             if named:
                 m = comps[k]
@@ -463,7 +466,7 @@ def decisions(trace, branch: str = "") -> List[str]:
         elif d[0] == "ode":
             fl = next(flows, None)
             why = {"domain": "until its evolution domain ended",
-                   "duration": "for the duration of the solver's model",
+                   "duration": f"for {given}",
                    "horizon": "until the simulation horizon"}.get(fl.stop if fl else "", "")
             kind = f", {fl.kind} flow" if fl else ""
             out.append(f"ODE ran for {show(d[1])} time units {why}{kind}".rstrip())

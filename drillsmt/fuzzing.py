@@ -33,16 +33,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("paths", nargs="+", metavar="PATH",
                    help="'all' (the models in encodings/), .kyx files or directories")
     p.add_argument("--examples", type=int, default=fz.DEFAULT_EXAMPLES, metavar="N",
-                   help=f"Hypothesis examples per entry (default {fz.DEFAULT_EXAMPLES})")
+                   help=f"Hypothesis examples per entry, the first phase (default "
+                        f"{fz.DEFAULT_EXAMPLES}; 0: batch phase only)")
     p.add_argument("--seed", type=int, default=fz.DEFAULT_SEED, metavar="S",
                    help=f"Hypothesis seed (default {fz.DEFAULT_SEED})")
     p.add_argument("--depth", type=int, default=fz.DEFAULT_DEPTH, metavar="K",
                    help=f"most loop iterations per run (default {fz.DEFAULT_DEPTH})")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.add_argument("--report", metavar="DIR", help="write a report per violation found")
-    p.add_argument("--batch", type=int, metavar="LANES", default=0,
-                   help="a campaign of LANES random runs in one vectorised simulation "
-                        "instead of Hypothesis (candidates are confirmed one by one)")
+    p.add_argument("--batch", type=int, metavar="LANES", default=fz.DEFAULT_LANES,
+                   help=f"the second phase, when Hypothesis found no confirmed violation of the "
+                        f"postcondition: LANES random runs in one vectorised simulation, "
+                        f"candidates confirmed one by one (default {fz.DEFAULT_LANES}; 0: "
+                        f"Hypothesis only)")
     return p
 
 
@@ -59,8 +62,9 @@ def result_json(r) -> dict:
     v = r.violation
     return {
         "file": r.file, "entry": r.entry, "seed": r.seed, "examples": r.examples,
+        "engine": r.engine, "phases": list(r.phases), "lanes": r.lanes,
         "drawn": r.drawn, "acceptance": round(r.acceptance, 4), "steps": r.steps,
-        "seconds": round(r.seconds, 3), "artefacts": r.artefacts,
+        "seconds": round(r.seconds, 3), "artefacts": r.artefacts, "repaired": r.repaired,
         "message": r.message,
         "violation": None if v is None else {
             "kind": v.kind, "confirmed": v.confirmed, "explanation": v.explanation,
@@ -74,7 +78,9 @@ def result_json(r) -> dict:
 
 def result_text(r) -> str:
     head = f"== {r.entry}  [{r.file}]"
-    stats = (f"{r.examples} runs from {r.drawn} drawn initial states (acceptance "
+    phases = {("hypothesis", "batch"): f" (Hypothesis, then a batch of {r.lanes} lanes)",
+              ("batch",): f" (a batch of {r.lanes} lanes)"}.get(r.phases, "")
+    stats = (f"{r.examples} runs from {r.drawn} drawn initial states{phases} (acceptance "
              f"{100 * r.acceptance:.0f}%), {r.steps} flows, seed {r.seed}, {r.seconds:.1f} s")
     v = r.violation
     if v is None:
@@ -82,10 +88,11 @@ def result_text(r) -> str:
         if r.message:
             lines.append(f"   {r.message}")
         return "\n".join(lines)
-    lines = [head, f"   VIOLATION of the {v.kind}: {v.explanation}", f"   after {stats}",
+    lines = [head, f"   VIOLATION of the {v.kind}: {v.explanation}",
+             f"   found by the {r.engine} phase after {stats}",
              "   initial state (shrunk): " + ", ".join(f"{k} = {x}" for k, x in v.values)]
     from .explain import decisions
-    ds = decisions(v.trace)
+    ds = decisions(v.trace, given="a drawn duration", upto=v.decisions())
     if ds:
         lines.append("   run: " + "; ".join(ds))
     return "\n".join(lines)
@@ -119,8 +126,9 @@ def _report(model, r, directory: str) -> List[str]:
 
 def main(args) -> int:
     from .dynamics import fuzz as fz
-    if args.examples < 1 or args.depth < 1 or args.batch < 0:
-        print("drillsmt: error: --examples and --depth must be at least 1", file=sys.stderr)
+    if args.examples < 0 or args.batch < 0 or args.depth < 1 or not (args.examples or args.batch):
+        print("drillsmt: error: --depth must be at least 1, --examples and --batch at least 0, "
+              "and not both 0", file=sys.stderr)
         return EXIT_ERROR
     if args.report is not None:
         from .report import ReportError, prepare_dir
@@ -132,10 +140,7 @@ def main(args) -> int:
     results, rc = [], EXIT_NONE
     try:
         for path, model in _entries(args.paths):
-            if args.batch:
-                r = fz.batch_campaign(model, args.batch, args.seed, args.depth, path)
-            else:
-                r = fz.fuzz_model(model, args.examples, args.seed, args.depth, path)
+            r = fz.fuzz_campaign(model, args.examples, args.seed, args.depth, path, args.batch)
             results.append(r)
             if r.violation is not None and r.violation.confirmed:
                 rc = EXIT_FOUND

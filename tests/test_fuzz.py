@@ -65,15 +65,19 @@ def _batch(path, lanes=2000, iterations=5):
     import numpy as np
     from fractions import Fraction
     from drillsmt.dynamics import batch, replay
+    from drillsmt.dynamics.arith import rformula
     from drillsmt.dynamics.simulate import Given, Simulator, problem_parts
     m = _model(path)
     assumptions, program, post = problem_parts(m.problem)
     names = sorted(set(m.constants) | set(m.state_vars))
-    env, started = batch.initial_states(names, assumptions, lanes, np.random.default_rng(0))
+    init = batch.initial_states(names, assumptions, lanes, np.random.default_rng(0))
+    env, started = init.env, init.started
     r = batch.BatchSimulator(lanes, 0).run(program, env, started, iterations, post)
     confirmed = 0
     for lane in np.nonzero(r.violated)[0][:5]:
-        vals = {n: Fraction(float(env[n][lane])) for n in names}
+        vals = init.exact(int(lane))
+        if rformula(assumptions, vals) is not True:
+            continue
         tr = Simulator(Given(r.decisions(int(lane))), 10.0, numeric=False).run(program, vals,
                                                                               iterations)
         bad = [i for i, p in enumerate(tr.points)
@@ -97,9 +101,83 @@ def test_batch_finds_nothing_in_a_proved_model():
 
 
 def test_fuzz_batch_campaign_confirms_the_missing_time_bound(capsys):
-    rc = cli.main(["fuzz", "encodings/flawed/4-no-time-bound.kyx", "--batch", "4000", "--json"])
+    rc = cli.main(["fuzz", "encodings/flawed/4-no-time-bound.kyx", "--examples", "0",
+                   "--batch", "4000", "--json"])
     [r] = json.loads(capsys.readouterr().out)["results"]
     assert rc == 1 and r["violation"]["confirmed"] and r["drawn"] == 4000
-    assert 0 < r["acceptance"] < 1
-    rc = cli.main(["fuzz", "encodings/4-time-triggered.kyx", "--batch", "4000"])
+    assert r["engine"] == "batch" and r["phases"] == ["batch"] and 0.9 < r["acceptance"] <= 1
+    rc = cli.main(["fuzz", "encodings/4-time-triggered.kyx", "--examples", "0", "--batch", "4000"])
     assert rc == 0 and "not a proof" in capsys.readouterr().out
+
+
+def test_fuzz_rejects_an_empty_budget(capsys):
+    rc = cli.main(["fuzz", "encodings/1-basic-motion.kyx", "--examples", "0", "--batch", "0"])
+    assert rc == 2 and "not both 0" in capsys.readouterr().err
+
+
+def _flawed():
+    import glob
+    out = []
+    for path in sorted(glob.glob("encodings/flawed/*.kyx")):
+        text = open(path).read()
+        out.append((path, "Expected: refuted." in text))
+    return out
+
+
+@pytest.mark.parametrize("path,unsafe", _flawed() + [(f"encodings/{n}.kyx", False) for n in (
+    "1-basic-motion", "2-angular-motion", "3-friction", "4-time-triggered")])
+def test_the_default_budget_finds_every_unsafe_variant_and_nothing_else(path, unsafe):
+    """The default budget's batch phase (seed 0) alone confirms a crossing
+    in every genuinely unsafe variant, and none in the proved models and the
+    proof-only failures. (The default campaign runs Hypothesis first; the
+    batch phase with the same seed is the same whatever Hypothesis did, so
+    this is a lower bound on what the default budget finds.) Every find is
+    shrunk and its start satisfies the assumptions exactly."""
+    from drillsmt.dynamics.arith import rformula
+    from drillsmt.dynamics.simulate import problem_parts
+    m = _model(path)
+    r = fuzz.batch_campaign(m, fuzz.DEFAULT_LANES, fuzz.DEFAULT_SEED, fuzz.DEFAULT_DEPTH, path)
+    assert r.examples > 0.9 * r.drawn                  # repaired starts, few rejected
+    if not unsafe:
+        assert r.violation is None, r.violation.explanation
+        return
+    assert r.violation is not None and r.violation.confirmed, r.message
+    vals = dict(r.violation.values)
+    assert rformula(problem_parts(m.problem)[0], vals) is True
+    assert all(v.denominator <= 10 for v in vals.values()), vals
+
+
+def test_a_batch_start_outside_the_assumptions_by_a_hair_is_not_a_violation():
+    """The float lane may pass the assumptions where the exact state does
+    not: only the exact check counts. Half-B braking from the stopping
+    surface crosses d; from just outside it the same run refutes nothing."""
+    from fractions import Fraction
+    from drillsmt.dynamics.simulate import problem_parts
+    path = "encodings/flawed/1-brake-half-B.kyx"
+    assumptions, program, post = problem_parts(_model(path).problem)
+    on = {"B": Fraction(1), "m": Fraction(1), "fk": Fraction(2), "fs": Fraction(10),
+          "pos": Fraction(0), "vel": Fraction(4), "d": Fraction(8), "acc": Fraction(0),
+          "force": Fraction(0)}
+    brake = [("choice", 2), ("choice", 2), ("ode", 1.0)]
+    assert fuzz._confirmed_run(program, assumptions, post, on, brake, 1) is not None
+    off = dict(on, d=Fraction(8) - Fraction(1, 10 ** 30))
+    assert fuzz._confirmed_run(program, assumptions, post, off, brake, 1) is None
+
+
+def test_batch_repair_solves_starts_onto_the_boundary():
+    """Repaired lanes satisfy the assumptions, some on the boundary of a
+    non-strict one (the stopping surface), where the event models switch."""
+    import numpy as np
+    from drillsmt.dynamics import batch
+    from drillsmt.dynamics.arith import rformula
+    from drillsmt.dynamics.simulate import problem_parts
+    m = _model("encodings/1-basic-motion.kyx")
+    assumptions = problem_parts(m.problem)[0]
+    names = sorted(set(m.constants) | set(m.state_vars))
+    plain = batch.initial_states(names, assumptions, 1000, np.random.default_rng(1), repair=False)
+    init = batch.initial_states(names, assumptions, 1000, np.random.default_rng(1))
+    assert plain.started.mean() < 0.3 < 0.9 < init.started.mean()
+    exact = [init.exact(k) for k in np.nonzero(init.started)[0][:100]]
+    assert all(rformula(assumptions, v) is True for v in exact)
+    on = [v for v in exact if v["vel"] ** 2 / (2 * v["B"]) == v["d"] - v["pos"]]
+    assert 5 <= len(on) < len(exact)

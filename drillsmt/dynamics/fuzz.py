@@ -27,7 +27,8 @@ said as such.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Dict, List, Optional, Tuple
 
@@ -43,6 +44,7 @@ from .arith import NotRigorous, NotSimulable, fformula, rformula
 from .simulate import DOMAIN_TOL, Decisions, Simulator, Trace, problem_parts
 
 DEFAULT_EXAMPLES = 200
+DEFAULT_LANES = 4000    # the batch phase of the default budget (0: Hypothesis only)
 DEFAULT_DEPTH = 3
 DEFAULT_SEED = 0
 HORIZON = 10.0
@@ -136,6 +138,19 @@ class Violation:
     trace: Trace = field(compare=False, repr=False)
     violated: str = ""
     at_time: float = 0.0
+    index: int = -1                      # the trace point where it is violated
+
+    def decisions(self) -> list:
+        """The run's decisions up to the violation (a batch run records a
+        whole campaign's worth, the violation may come earlier)."""
+        ds = list(self.trace.decisions)
+        if not 0 <= self.index < len(self.trace.points):
+            return ds
+        p = self.trace.points[self.index]
+        if p.flow >= 0:
+            odes = [k for k, d in enumerate(ds) if d[0] == "ode"]
+            return ds[:odes[p.flow] + 1] if p.flow < len(odes) else ds
+        return ds[:p.decided] if p.decided >= 0 else ds
 
 
 @dataclass(frozen=True)
@@ -149,6 +164,10 @@ class FuzzResult:
     seed: int
     violation: Optional[Violation] = None
     artefacts: int = 0                   # float violations that did not confirm
+    repaired: int = 0                    # accepted starts that were solved into the assumptions
+    engine: str = "hypothesis"           # the phase that found the violation (or ran last)
+    lanes: int = 0                       # batch lanes run (0: no batch phase)
+    phases: Tuple[str, ...] = ("hypothesis",)
     message: str = ""
     # runs and seconds to the first confirmed violation, before shrinking
     examples_to_find: Optional[int] = None
@@ -304,10 +323,7 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
             sim.plot_points = 24           # the closest approaches are added (watch)
             sim.watch = tuple(x for x in (post, inv) if x is not None)
             trace = sim.run(program, dict(values),
-                                                                   draws.iterations(None)
-                                                                   if isinstance(program,
-                                                                                 ir.Loop)
-                                                                   else 1)
+                            draws.iterations(None) if isinstance(program, ir.Loop) else 1)
         except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError):
             return
         finally:
@@ -347,11 +363,17 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
         rest = other.split(_FloatOnly)[1] if other is not None else None
         if rest is not None:
             raise rest
-    except Unsatisfiable as e:
-        import sys as _s; print("DEBUG unsat", e, file=_s.stderr)
+    except Unsatisfiable:
+        # every draw missed the assumptions, even after repair: said as such
+        # below (no accepted example), never as "no violation"
+        pass
     seconds = time.perf_counter() - t0
+    if not stats["accepted"] and not found:
+        return FuzzResult(file, model.name, 0, stats["drawn"], 0, seconds, seed,
+                          message="no drawn initial state satisfied the assumptions (they may "
+                                  "be unsatisfiable): nothing was run")
     base = dict(file=file, entry=model.name, examples=stats["accepted"], drawn=stats["drawn"],
-                steps=stats["steps"], seconds=seconds, seed=seed)
+                steps=stats["steps"], seconds=seconds, seed=seed, repaired=stats["repaired"])
     from .replay import _failing_conjunct
     if not found:
         if not artefacts:
@@ -376,20 +398,103 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
     else:                      # cannot happen: only confirmed finds are raised
         expl = f"the shrunk run no longer confirms ({why})"
     first = stats.get("first", (None, None))
-    return FuzzResult(**base, violation=Violation(e.kind, ok, expl, vals, e.trace, what, when),
+    return FuzzResult(**base, violation=Violation(e.kind, ok, expl, vals, e.trace, what, when,
+                                                          e.index),
                       artefacts=stats["artefacts"], examples_to_find=first[0],
                       seconds_to_find=first[1])
 
 
-def batch_campaign(model, lanes: int = 4000, seed: int = DEFAULT_SEED,
-                   depth: int = DEFAULT_DEPTH, file: str = "", candidates: int = 10) -> FuzzResult:
-    """``fuzz --batch``: one vectorised run of ``lanes`` random runs
-    (``dynamics.batch``), then up to ``candidates`` lanes that broke the
-    postcondition re-run alone from their recorded decisions and re-checked
-    rigorously; the first confirmed one is the violation."""
-    from . import batch
+def _confirmed_run(program, assumptions, post, vals, decisions, depth):
+    """The rigorous check of one run from ``vals`` with recorded decisions:
+    (trace, index, how) when it is a confirmed violation, else None."""
     from . import replay as rp
     from .simulate import Given
+    try:
+        if assumptions is not None and rformula(assumptions, vals) is not True:
+            return None
+        tr = Simulator(Given(decisions), HORIZON, numeric=False).run(program, dict(vals), depth)
+    except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError):
+        return None
+    i = _first_false(post, tr, [k for k, p in enumerate(tr.points) if p.end])
+    if i is None:
+        return None
+    ok, why, _ = rp.confirm_point(program, dict(vals), tr, i, post)
+    return (tr, i, why) if ok else None
+
+
+SHRINK_SECONDS = 5.0
+
+
+def _shrink(check, params, best):
+    """A batch find made readable, as Hypothesis would: each parameter of
+    the start (a drawn value, or a repaired value's distance from its
+    boundary) in turn replaced by the simplest nearby number (0, integers,
+    halves, quarters, tenths) for which ``check`` still gives a confirmed
+    violation. Every accepted step is re-confirmed rigorously, so shrinking
+    can cost a find readability but never soundness."""
+    t0 = time.perf_counter()
+    cur = dict(params)
+    for _ in range(2):
+        changed = False
+        for key in sorted(cur, key=repr):
+            x = cur[key]
+            options = [Fraction(0)] if x != 0 else []
+            for den in (1, 2, 4, 10):
+                for q in (Fraction(math.floor(x * den), den), Fraction(math.ceil(x * den), den)):
+                    if q != x and q not in options:
+                        options.append(q)
+            for q in options:
+                if time.perf_counter() - t0 > SHRINK_SECONDS:
+                    return best
+                trial = dict(cur)
+                trial[key] = q
+                got = check(trial)
+                if got is not None:
+                    cur, changed, best = trial, True, got
+                    break
+        if not changed:
+            break
+    return best
+
+
+def fuzz_campaign(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED,
+                  depth: int = DEFAULT_DEPTH, file: str = "",
+                  lanes: int = DEFAULT_LANES) -> FuzzResult:
+    """The default budget of ``fuzz``: ``examples`` Hypothesis examples
+    (shrunk finds, postcondition and loop invariant), then, when they find
+    no confirmed violation of the postcondition, a batch of ``lanes``
+    vectorised runs (``batch_campaign``; programs without a parametric
+    closed form are not batched). Both phases only propose; each find is
+    confirmed rigorously. The result's counts add up both phases."""
+    if examples <= 0:
+        return batch_campaign(model, lanes, seed, depth, file)
+    r = fuzz_model(model, examples, seed, depth, file)
+    if lanes <= 0 or (r.violation is not None and r.violation.confirmed
+                      and r.violation.kind == "postcondition"):
+        return r
+    b = batch_campaign(model, lanes, seed, depth, file)
+    seconds = r.seconds + b.seconds
+    if b.violation is None:
+        note = " ".join(m for m in (r.message, b.message) if m)
+        return replace(r, examples=r.examples + b.examples, drawn=r.drawn + b.drawn,
+                       steps=r.steps + b.steps, artefacts=r.artefacts + b.artefacts,
+                       seconds=seconds, lanes=b.lanes or lanes, message=note,
+                       phases=("hypothesis", "batch"))
+    return replace(b, phases=("hypothesis", "batch"), examples=r.examples + b.examples, drawn=r.drawn + b.drawn,
+                   steps=r.steps + b.steps, seconds=seconds, artefacts=r.artefacts + b.artefacts,
+                   examples_to_find=r.examples + (b.examples_to_find or 0),
+                   seconds_to_find=r.seconds + (b.seconds_to_find or b.seconds))
+
+
+def batch_campaign(model, lanes: int = DEFAULT_LANES, seed: int = DEFAULT_SEED,
+                   depth: int = DEFAULT_DEPTH, file: str = "", candidates: int = 10) -> FuzzResult:
+    """``fuzz --batch``: one vectorised run of ``lanes`` random runs
+    (``dynamics.batch``, initial states repaired into the assumptions),
+    then up to ``candidates`` lanes that broke the postcondition rebuilt in
+    rationals, re-run alone from their recorded decisions and re-checked
+    rigorously; the first confirmed one is shrunk and is the violation."""
+    from . import batch
+    from . import replay as rp
     t0 = time.perf_counter()
     parts = problem_parts(model.problem)
     if parts is None:
@@ -398,42 +503,45 @@ def batch_campaign(model, lanes: int = 4000, seed: int = DEFAULT_SEED,
     assumptions, program, post = parts
     names = sorted((set(model.constants) | set(model.state_vars)) - set(model.functions))
     rng = np.random.default_rng(seed)
-    env, started = batch.initial_states(names, assumptions, lanes, rng)
+    init = batch.initial_states(names, assumptions, lanes, rng)
     try:
-        r = batch.BatchSimulator(lanes, seed).run(program, env, started, depth, post)
+        r = batch.BatchSimulator(lanes, seed).run(program, init.env, init.started, depth, post)
     except NotSimulable as e:
         return FuzzResult(file, model.name, 0, lanes, 0, time.perf_counter() - t0, seed,
-                          message=f"not batched: {e}")
-    found, artefacts = None, 0
+                          message=f"not batched: {e}", engine="batch", lanes=lanes,
+                          phases=("batch",))
+    found, artefacts, first = None, 0, None
     for lane in np.nonzero(r.violated)[0][:candidates]:
-        vals = {n: Fraction(float(env[n][lane])) for n in names}
-        try:
-            tr = Simulator(Given(r.decisions(int(lane))), HORIZON, numeric=False).run(
-                program, dict(vals), depth)
-        except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError):
+        # the float check let the lane start and fail; only the exact run counts
+        vals = init.exact(int(lane))
+        got = _confirmed_run(program, assumptions, post, vals, r.decisions(int(lane)), depth)
+        if got is None:
             artefacts += 1
             continue
-        ends = [i for i, p in enumerate(tr.points) if p.end]
-        i = _first_false(post, tr, ends)
-        ok = False
-        if i is not None:
-            ok, why, _ = rp.confirm_point(program, dict(vals), tr, i, post)
-        if ok:
-            found = (vals, tr, i)
-            break
-        artefacts += 1
-    base = dict(file=file, entry=model.name, examples=int(started.sum()), drawn=lanes,
-                steps=r.steps, seconds=time.perf_counter() - t0, seed=seed, artefacts=artefacts)
+        first = time.perf_counter() - t0
+        decisions = r.decisions(int(lane))
+
+        def check(params, lane=int(lane), decisions=decisions):
+            v = init.rebuild(params, lane)
+            got = _confirmed_run(program, assumptions, post, v, decisions, depth)
+            return None if got is None else (v,) + got
+        found = _shrink(check, init.parameters(int(lane)), (vals,) + got)
+        break
+    base = dict(file=file, entry=model.name, examples=int(init.started.sum()), drawn=lanes,
+                steps=r.steps, seconds=time.perf_counter() - t0, seed=seed, artefacts=artefacts,
+                repaired=init.repaired, engine="batch", lanes=lanes,
+                phases=("batch",))
     if found is None:
         msg = (f"batch: {int(r.violated.sum())} lanes broke the postcondition in floating "
                f"point, none of the {artefacts} re-checked confirmed" if r.violated.any() else "")
         return FuzzResult(**base, message=msg)
     from .replay import _failing_conjunct
-    vals, tr, i = found
+    vals, tr, i, why = found
     p = tr.points[i]
     what = _failing_conjunct(post, {k: float(v) for k, v in p.state})
     when = rp.onset(tr, i, post)
     expl = (f"from a state satisfying the Problem's assumptions the run violates `{what}` "
             f"(postcondition) from t = {when:.6g}; confirmed {why}")
     return FuzzResult(**base, violation=Violation("postcondition", True, expl,
-                                                  tuple(sorted(vals.items())), tr, what, when))
+                                                  tuple(sorted(vals.items())), tr, what, when, i),
+                      examples_to_find=int(init.started.sum()), seconds_to_find=first)
