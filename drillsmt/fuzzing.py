@@ -63,6 +63,8 @@ def result_json(r) -> dict:
     return {
         "file": r.file, "entry": r.entry, "seed": r.seed, "examples": r.examples,
         "engine": r.engine, "phases": list(r.phases), "lanes": r.lanes,
+        "examples_to_find": r.examples_to_find,
+        "seconds_to_find": None if r.seconds_to_find is None else round(r.seconds_to_find, 3),
         "drawn": r.drawn, "acceptance": round(r.acceptance, 4), "steps": r.steps,
         "seconds": round(r.seconds, 3), "artefacts": r.artefacts, "repaired": r.repaired,
         "message": r.message,
@@ -88,8 +90,10 @@ def result_text(r) -> str:
         if r.message:
             lines.append(f"   {r.message}")
         return "\n".join(lines)
+    first = (f"first found by the {r.engine} phase after {r.examples_to_find} runs "
+             f"({r.seconds_to_find:.1f} s); " if r.examples_to_find is not None else "")
     lines = [head, f"   VIOLATION of the {v.kind}: {v.explanation}",
-             f"   found by the {r.engine} phase after {stats}",
+             f"   {first}{stats} in all, shrinking included",
              "   initial state (shrunk): " + ", ".join(f"{k} = {x}" for k, x in v.values)]
     from .explain import decisions
     ds = decisions(v.trace, given="a drawn duration", upto=v.decisions())

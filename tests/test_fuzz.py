@@ -40,12 +40,15 @@ def test_a_proof_only_failure_has_no_confirmed_violation():
 def test_fuzz_finds_and_shrinks_the_half_brake_crossing(capsys):
     """Braking at B/2 from the stopping surface: the drill stops at
     pos + vel^2/B, past d. Hypothesis shrinks the run to round numbers."""
-    rc = cli.main(["fuzz", "encodings/flawed/1-brake-half-B.kyx", "--json"])
+    rc = cli.main(["fuzz", "encodings/flawed/1-brake-half-B.kyx", "--examples", "60",
+                   "--batch", "0", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 1
     [r] = out["results"]
     v = r["violation"]
     assert v["confirmed"] and v["kind"] == "postcondition" and r["seed"] == 0
+    assert r["engine"] == "hypothesis" and r["phases"] == ["hypothesis"]
+    assert r["examples_to_find"] <= 60 < r["examples"]          # shrinking ran after the find
     vals = {k: x for k, x in v["values"].items()}
     assert all("/" not in x or len(x) <= 4 for x in vals.values()), vals
     # the run really crosses: from the start, pos + vel^2/(2B) ends above d

@@ -33,7 +33,7 @@ from fractions import Fraction
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
-from hypothesis import HealthCheck, Phase, given, settings, seed as hseed
+from hypothesis import HealthCheck, Phase, Verbosity, given, settings, seed as hseed
 from hypothesis import strategies as st
 from hypothesis.errors import Unsatisfiable
 
@@ -48,6 +48,12 @@ DEFAULT_LANES = 4000    # the batch phase of the default budget (0: Hypothesis o
 DEFAULT_DEPTH = 3
 DEFAULT_SEED = 0
 HORIZON = 10.0
+# Hypothesis's limits on shrinking a find (it documents them as
+# monkeypatchable): at most this many successful shrinks, which keeps the
+# result deterministic, and a wall-clock safety net, which does not but only
+# fires on a pathological shrink; then the find is kept as shrunk so far
+HYPOTHESIS_SHRINKS = 60
+HYPOTHESIS_SHRINK_SECONDS = 120
 ZERO_TOL = 1e-12        # relative to the largest quantity of a run: indistinguishable from 0
 FUZZ_TOL = 1e-9         # relative to the run's scale: what float flows cannot tell apart
 
@@ -294,7 +300,10 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
         x = data.draw(st.sampled_from(free), label="solve for")
         return solve_for(values, x)
 
+    # quiet: Hypothesis's own messages (its shrinking-time warning) are not
+    # the user's concern; the result says what was found
     @settings(max_examples=examples, database=None, deadline=None, derandomize=False,
+              verbosity=Verbosity.quiet,
               phases=[Phase.generate, Phase.shrink], report_multiple_bugs=True,
               suppress_health_check=list(HealthCheck))
     @hseed(seed)
@@ -346,6 +355,12 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
                 stats["artefacts"] += 1
                 raise _FloatOnly(kind, values, trace, i, why)
 
+    from hypothesis.internal.conjecture import engine as _engine
+    budget = _engine.MAX_SHRINKS, _engine.MAX_SHRINKING_SECONDS
+    # shrinking a find for minutes would make the default budget unusable; a
+    # partly shrunk find is still a confirmed one
+    _engine.MAX_SHRINKS, _engine.MAX_SHRINKING_SECONDS = (HYPOTHESIS_SHRINKS,
+                                                          HYPOTHESIS_SHRINK_SECONDS)
     try:
         search()
     except _Found as e:
@@ -367,6 +382,8 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
         # every draw missed the assumptions, even after repair: said as such
         # below (no accepted example), never as "no violation"
         pass
+    finally:
+        _engine.MAX_SHRINKS, _engine.MAX_SHRINKING_SECONDS = budget
     seconds = time.perf_counter() - t0
     if not stats["accepted"] and not found:
         return FuzzResult(file, model.name, 0, stats["drawn"], 0, seconds, seed,
@@ -422,7 +439,8 @@ def _confirmed_run(program, assumptions, post, vals, decisions, depth):
     return (tr, i, why) if ok else None
 
 
-SHRINK_SECONDS = 5.0
+SHRINK_TRIALS = 150         # re-runs a batch find's shrinking may spend (deterministic)
+SHRINK_SECONDS = 30.0       # and a wall-clock safety net
 
 
 def _shrink(check, params, best):
@@ -434,6 +452,7 @@ def _shrink(check, params, best):
     can cost a find readability but never soundness."""
     t0 = time.perf_counter()
     cur = dict(params)
+    trials = 0
     for _ in range(2):
         changed = False
         for key in sorted(cur, key=repr):
@@ -444,7 +463,8 @@ def _shrink(check, params, best):
                     if q != x and q not in options:
                         options.append(q)
             for q in options:
-                if time.perf_counter() - t0 > SHRINK_SECONDS:
+                trials += 1
+                if trials > SHRINK_TRIALS or time.perf_counter() - t0 > SHRINK_SECONDS:
                     return best
                 trial = dict(cur)
                 trial[key] = q
