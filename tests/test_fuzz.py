@@ -184,3 +184,25 @@ def test_batch_repair_solves_starts_onto_the_boundary():
     assert all(rformula(assumptions, v) is True for v in exact)
     on = [v for v in exact if v["vel"] ** 2 / (2 * v["B"]) == v["d"] - v["pos"]]
     assert 5 <= len(on) < len(exact)
+
+
+def test_fuzz_reports_a_broken_loop_invariant_apart_from_the_postcondition(tmp_path, capsys):
+    """The postcondition holds on every run, the annotated invariant does
+    not after two iterations: a find of kind "invariant" (the proof's
+    fault, not the model's), confirmed, and never a postcondition one."""
+    p = tmp_path / "inv.kyx"
+    p.write_text("ArchiveEntry \"inv\"\nProgramVariables Real x; End.\n"
+                 "Problem x = 0 -> [{x := x + 1;}*@invariant(x <= 1)] x >= 0 End.\nEnd.\n")
+    rc = cli.main(["fuzz", str(p), "--examples", "40", "--batch", "0", "--json"])
+    [r] = json.loads(capsys.readouterr().out)["results"]
+    assert rc == 1 and r["violation"]["kind"] == "invariant" and r["violation"]["confirmed"]
+    assert r["violation"]["trace"][-1]["state"]["x"] == 2
+
+
+def test_fuzz_says_when_no_start_satisfies_the_assumptions(tmp_path, capsys):
+    p = tmp_path / "vac.kyx"
+    p.write_text("ArchiveEntry \"vac\"\nProgramVariables Real x; End.\n"
+                 "Problem x > 1 & x < 0 -> [x := x + 1;] x >= 5 End.\nEnd.\n")
+    rc = cli.main(["fuzz", str(p), "--examples", "20", "--batch", "0"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "nothing was run" in out and "VIOLATION" not in out

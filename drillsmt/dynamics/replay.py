@@ -293,6 +293,9 @@ def confirm_point(program, env: Dict[str, Fraction], trace: Trace, index: int,
     and decide whether ``f`` is false there. Returns (ok, how, final)."""
     p = trace.points[index]
     decisions = list(trace.decisions)
+    # a loop at the top runs as many iterations as the point's: a body that
+    # decides nothing (no choice, no flow) leaves no decision to count them by
+    iterations = p.iteration if isinstance(program, ir.Loop) else None
     if p.flow >= 0:
         # the run ends on flow p.flow at local time p.time - its start
         k = [i for i, d in enumerate(decisions) if d[0] == "ode"][p.flow]
@@ -300,7 +303,7 @@ def confirm_point(program, env: Dict[str, Fraction], trace: Trace, index: int,
         last_reason = "no stopping time tried"
         for tau in candidates:
             ds = decisions[:k] + [("ode", tau)]
-            ok, why, final = _rigorous(program, env, ds, f)
+            ok, why, final = _rigorous(program, env, ds, f, iterations)
             if ok:
                 return True, why, final
             last_reason = why
@@ -308,7 +311,7 @@ def confirm_point(program, env: Dict[str, Fraction], trace: Trace, index: int,
     if p.decided >= 0:
         decisions = decisions[:p.decided]      # the run up to this point only
     ds = [d if d[0] != "ode" else ("ode", Fraction(repr(d[1]))) for d in decisions]
-    return _rigorous(program, env, ds, f)
+    return _rigorous(program, env, ds, f, iterations)
 
 
 def _local(trace: Trace, p: Point) -> float:
@@ -331,11 +334,19 @@ class _Fail(Exception):
     pass
 
 
-def _rigorous(program, env, decisions, f):
+def _rigorous(program, env, decisions, f, iterations: Optional[int] = None):
+    """Run ``program`` rigorously with ``decisions`` (and, for a loop at the
+    top, exactly ``iterations`` iterations when given) and decide whether
+    ``f`` is false at the end."""
     src = Given(decisions)
     env = dict(env)
     try:
-        final = _run(program, env, src)
+        if iterations is not None:
+            final = env
+            for _ in range(iterations):
+                final = _run(program.body, final, src)
+        else:
+            final = _run(program, env, src)
         if src.queue:
             return False, "the decisions did not fit the program", ()
         v = rformula(f, final)
