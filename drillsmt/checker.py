@@ -29,8 +29,8 @@ from .frontend.parser import parse_archive
 from .frontend.walk import substitute
 from .logic import evaluate
 from .logic.obligations import Obligation, flatten
-from .logic.rules import generate
-from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
+from .logic.rules import ObligationGenerator
+from .verdict import Counterexample, EntryResult, ObligationResult, Sanity, SanityItem, Verdict
 
 DEFAULT_TIMEOUT = 10.0
 SEARCH_SECONDS = 20.0     # per entry: a safety cap on the search (its budget counts runs)
@@ -98,7 +98,8 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")
     try:
-        goals = generate(model)
+        generator = ObligationGenerator(model)
+        goals = generator.generate()
     except Unsupported as e:
         return EntryResult(file, entry.name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
                            f"unsupported: {e.construct}")
@@ -121,7 +122,23 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
             solved[ob.id] = res
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
                       model.constants, explain, search)
+    if decided.verdict == Verdict.PROVED:
+        decided = replace(decided, sanity=_sanity(generator.sites, decided.obligations, timeout,
+                                                  session))
     return replace(decided, seconds=time.perf_counter() - t0)   # with replays and search
+
+
+def _sanity(sites, results, timeout: float, session) -> Sanity:
+    """Is the proof vacuous (drillsmt.sanity)? Diagnostics beside the
+    verdict: computed only for proved entries, and a failure inside them
+    loses the diagnostics, never the verdict."""
+    from . import sanity
+    try:
+        return sanity.check(sites, results, timeout, session)
+    except Exception as e:     # a bug in a diagnostic must not change a verdict
+        return Sanity((SanityItem("error", "", "", sanity.UNKNOWN,
+                                  f"sanity not checked: internal error "
+                                  f"{type(e).__name__}: {e}"),))
 
 
 class _Pool:

@@ -63,7 +63,46 @@ def entry_json(r: EntryResult) -> dict:
             for o in r.obligations
         ],
         "counterexample": cex,
+        "sanity": sanity_json(r.sanity),
     }
+
+
+def sanity_json(sa) -> Optional[dict]:
+    """The sanity diagnostics of a proved entry (None: not computed)."""
+    if sa is None:
+        return None
+    return {
+        "vacuous": sa.vacuous,
+        "flags": [f"{i.check} {i.what} on {i.where}: {i.explanation}"
+                  for i in sa.items if i.status == "vacuous"],
+        "items": [{"check": i.check, "where": i.where, "what": i.what, "status": i.status,
+                   "explanation": i.explanation} for i in sa.items],
+        "tests": sa.tests,
+        "tests_passable": sa.tests_ok,
+        "queries": sa.queries,
+        "seconds": round(sa.seconds, 6),
+    }
+
+
+def sanity_summary(sa) -> str:
+    """One line: what was checked and how it came out."""
+    counts: Dict[str, Dict[str, int]] = {}
+    for i in sa.items:
+        counts.setdefault(i.check, {}).setdefault(i.status, 0)
+        counts[i.check][i.status] += 1
+
+    def part(check, noun):
+        c = counts.get(check, {})
+        n = sum(c.values())
+        return f"{c.get('ok', 0)}/{n} {noun}" if n else None
+    bits = [part("assumptions", "assumptions satisfiable"),
+            part("invariant", "invariants satisfiable"),
+            f"{sa.tests_ok}/{sa.tests} tests passable",
+            part("ode", "ODEs run for positive time")]
+    head = "VACUOUS" if sa.vacuous else "ok" if all(i.status == "ok" for i in sa.items) \
+        and sa.tests_ok == sa.tests else "incomplete"
+    return f"{head}: " + ", ".join(b for b in bits if b) + \
+        f" ({sa.queries} queries, {sa.seconds:.3f} s)"
 
 
 def results_json(results: List[EntryResult]) -> str:
@@ -86,7 +125,9 @@ def _trim(s: str, w: int) -> str:
 
 def entry_text(r: EntryResult, verbose: bool = False) -> str:
     head = f"{r.entry or r.file}  [{r.file}]" if r.entry else r.file
-    lines = [f"== {head}", f"   verdict: {str(r.verdict).upper()}  ({r.seconds:.3f} s)  {r.message}"
+    vacuous = "  [VACUOUS: see sanity]" if r.sanity is not None and r.sanity.vacuous else ""
+    lines = [f"== {head}", f"   verdict: {str(r.verdict).upper()}  ({r.seconds:.3f} s)  "
+             f"{r.message}{vacuous}"
              if r.verdict != Verdict.ERROR else f"   verdict: ERROR\n{_indent(r.message)}"]
     if r.obligations:
         rows = [("id", "rule", "branch", "status", "seconds")]
@@ -104,6 +145,13 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
         lines.append(f"   {len(r.obligations)} obligations, solver time {total:.3f} s")
     for n in r.notes:
         lines.append(f"   note: {n}")
+    if r.sanity is not None:
+        lines.append(f"   sanity: {sanity_summary(r.sanity)}")
+        for i in r.sanity.items:
+            if i.status != "ok":
+                where = i.where if verbose else _trim(_compact(i.where), 100)
+                lines.append(f"     {i.status.upper()}: {i.check} {i.what} on {where}: "
+                             f"{i.explanation}")
     if r.counterexample is not None:
         c = r.counterexample
         kind = "real counterexample" if c.genuine else "counterexample to the obligation " \
@@ -182,6 +230,9 @@ def summary_text(results: List[EntryResult], seconds: float) -> str:
     for r in results:
         counts[str(r.verdict)] = counts.get(str(r.verdict), 0) + 1
     parts = ", ".join(f"{n} {v}" for v, n in sorted(counts.items()))
+    vac = sum(1 for r in results if r.sanity is not None and r.sanity.vacuous)
+    if vac:
+        parts += f" ({vac} of them vacuous: see sanity)"
     solver = sum(o.seconds for r in results for o in r.obligations)
     nobs = sum(len(r.obligations) for r in results)
     return (f"total: {len(results)} entries: {parts}; {nobs} obligations, "
@@ -511,12 +562,24 @@ def index_markdown(results: Sequence[EntryResult], names: Sequence[str]) -> str:
          f"{len(results)} entries: " + ", ".join(f"{n} {v}" for v, n in sorted(counts.items()))
          + ". Entries that are not proved link to a report with the failing obligation, the "
            "solver's values and plots of the replayed run.", "",
-         "| file | entry | verdict | classification | report |", "|---|---|---|---|---|"]
+         "Sanity (is a proof vacuous?) is computed for proved entries; a flagged item is "
+         "listed under the table.", "",
+         "| file | entry | verdict | classification | sanity | report |",
+         "|---|---|---|---|---|---|"]
+    flagged = []
     for r, base in zip(results, names):
         cls = explain.classification(r)
         link = f"[report]({base}.md)" if r.verdict != Verdict.PROVED else "proved: no report"
+        sane = "-" if r.sanity is None else _md_cell(sanity_summary(r.sanity))
         L.append(f"| `{_md_cell(r.file)}` | {_md_cell(r.entry or '')} | `{r.verdict}` | "
-                 f"{cls} | {link} |")
+                 f"{cls} | {sane} | {link} |")
+        if r.sanity is not None:
+            flagged += [(r, i) for i in r.sanity.items if i.status != "ok"]
+    if flagged:
+        L += ["", "## Sanity findings", ""]
+        for r, i in flagged:
+            L.append(f"- **{i.status}** ({_md_cell(r.entry or r.file)}): {i.check} "
+                     f"`{_md_cell(i.what)}` on `{_md_cell(i.where)}`: {_md_cell(i.explanation)}")
     return "\n".join(L) + "\n"
 
 

@@ -77,6 +77,32 @@ class Counterexample:
 
 
 @dataclass(frozen=True)
+class SanityItem:
+    """One sanity check of a proved entry (``drillsmt.sanity``)."""
+    check: str                        # assumptions | invariant | test | ode
+    where: str                        # the branch path, as in the obligation table
+    what: str                         # the formula, test or ODE in .kyx notation
+    status: str                       # ok | vacuous | not shown | unknown
+    explanation: str = ""
+
+
+@dataclass(frozen=True)
+class Sanity:
+    """Is a proof vacuous? Diagnostics only: they never change a verdict.
+    ``items`` lists every assumption, invariant and ODE check and every
+    test that is not shown passable; ``tests``/``tests_ok`` count the tests."""
+    items: Tuple[SanityItem, ...]
+    tests: int = 0
+    tests_ok: int = 0
+    queries: int = 0
+    seconds: float = 0.0
+
+    @property
+    def vacuous(self) -> bool:
+        return any(i.status == "vacuous" for i in self.items)
+
+
+@dataclass(frozen=True)
 class EntryResult:
     file: str
     entry: str
@@ -86,3 +112,4 @@ class EntryResult:
     obligations: Tuple[ObligationResult, ...] = ()
     counterexample: Optional[Counterexample] = None
     notes: Tuple[str, ...] = ()
+    sanity: Optional[Sanity] = None   # computed for proved entries only

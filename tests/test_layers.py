@@ -15,7 +15,10 @@ ALLOWED = {
     "logic": {"frontend", "logic", "errors"},
     "backends": {"frontend", "backends", "errors"},
     "verdict": {"backends", "logic", "verdict"},
-    "checker": {"frontend", "logic", "backends", "verdict", "errors", "checker", "dynamics"},
+    "checker": {"frontend", "logic", "backends", "verdict", "errors", "checker", "dynamics",
+                "sanity"},
+    # diagnostics beside the checker: read the logic's sites, ask Z3, never decide a verdict
+    "sanity": {"frontend", "logic", "backends", "verdict", "sanity"},
     "dynamics": {"frontend", "logic", "backends", "dynamics", "errors"},
 }
 

@@ -69,6 +69,28 @@ class Obligation:
 
 
 @dataclass(frozen=True)
+class Site:
+    """A point of the symbolic execution, recorded for the sanity
+    diagnostics (``drillsmt.sanity``), never read by the rules.
+
+    ``kind`` is ``"problem"`` (the start of a top-level box: ``facts`` are the
+    assumptions), ``"invariant"`` (a loop step's start: the facts end with
+    the invariant), ``"test"`` (``facts`` are those before the test
+    ``formula``, ``at`` is the test on the current values) or ``"ode"``
+    (``facts`` are those before the domain is assumed, ``ode`` the ODE,
+    ``env`` the values of the variables at its start). ``path`` is the branch
+    path, as in ``Obligation.branch``.
+    """
+    kind: str
+    path: Tuple[str, ...]
+    facts: Tuple[ir.Formula, ...]
+    formula: Optional[ir.Formula] = None
+    at: Optional[ir.Formula] = None
+    ode: Optional[ir.ODE] = None
+    env: Tuple[Tuple[str, ir.Term], ...] = ()
+
+
+@dataclass(frozen=True)
 class AnyOf:
     """Alternatives, tried in order: ``(label, goals)`` pairs."""
     label: str

@@ -33,7 +33,7 @@ from ..frontend.elaborate import Model
 from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
                              has_modality, nodes, substitute, term_symbols)
 from .lie import NotDifferentiable, dbx_condition, di_condition, divisors, from_sympy, to_sympy
-from .obligations import AnyOf, FlowCheck, Obligation, Replay
+from .obligations import AnyOf, FlowCheck, Obligation, Replay, Site
 
 
 @dataclass(frozen=True)
@@ -120,6 +120,7 @@ class ObligationGenerator:
         self._conditions: dict = {}     # (ODE, formula) -> dI condition, in the ODE's own names
         self._solutions: dict = {}      # ODE -> polynomial solution or None
         self._placeheld: dict = {}      # cut -> the cut with old() as placeholders
+        self.sites: list = []           # for the sanity diagnostics only (obligations.Site)
 
     # ------------------------------------------------------------ helpers
     def fresh(self, base: str) -> str:
@@ -169,6 +170,8 @@ class ObligationGenerator:
             ups = {x: ir.Var(self.fresh(x)) for x in f.vars}
             return self.decompose(f.body, st.assign(ups), rule, top)
         if isinstance(f, ir.Box):
+            if top:
+                self.sites.append(Site("problem", st.path, st.facts))
             if top and st.replay is None and not has_modality(f.body):
                 start = self._start(st, f.program)
                 if start is not None:
@@ -208,7 +211,10 @@ class ObligationGenerator:
             if has_modality(a.cond):
                 raise Unsupported("a modality inside a test")
             _plain(a.cond, "a test")
-            return self.execute(rest, post, st.fact(substitute(a.cond, env)))
+            at = substitute(a.cond, env)
+            if not isinstance(at, ir.TrueF):
+                self.sites.append(Site("test", st.path, st.facts, a.cond, at))
+            return self.execute(rest, post, st.fact(at))
         if isinstance(a, ir.Seq):
             return self.execute((a.first, a.second) + rest, post, st)
         if isinstance(a, ir.Choice):
@@ -261,6 +267,7 @@ class ObligationGenerator:
         ups = {x: ir.Var(self.fresh(x)) for x in sorted(bound_vars(a.body))}
         sh = replace(st.assign(ups), exact=False)
         sh = sh.fact(substitute(inv, sh.env))
+        self.sites.append(Site("invariant", st.path, sh.facts, inv))
         # a step replays the body from the invariant state; that state is an
         # initial state only if the loop is the Problem's whole program
         base, step_st = st.replay, replace(sh, replay=None, decisions=())
@@ -290,6 +297,7 @@ class ObligationGenerator:
         dom = a.domain if a.domain is not None else ir.TrueF()
         _plain(dom, "an ODE domain")
         dom_f = substitute(dom, env_f)
+        self.sites.append(Site("ode", st.path, st.facts, ode=a, env=st.store))
         # Every run of the ODE, even of duration 0, starts inside its domain:
         # the domain at the start is a fact about the old values (as in
         # KeYmaera X's dI, whose initial premise assumes the domain).
