@@ -1,0 +1,193 @@
+"""Sanity of proved entries (drillsmt.sanity): deliberately vacuous models
+are flagged with the right item named, the four models are not, an
+undecided query is reported as unknown, and the diagnostics never touch a
+verdict. Small Problems through check_text, so the whole file takes a few
+seconds."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import ENCODINGS, problem
+from drillsmt import cli, report, sanity
+from drillsmt.backends import z3backend
+from drillsmt.checker import check_file, check_text
+
+X = "Real x;"
+
+
+def checked(formula: str, pvars: str = X):
+    [r] = check_text(problem(pvars, formula), "<test>", 5.0)
+    return r
+
+
+def items(r, check=None, status=None):
+    return [i for i in r.sanity.items
+            if (check is None or i.check == check) and (status is None or i.status == status)]
+
+
+def test_unsatisfiable_assumptions_are_flagged():
+    r = checked("x > 0 & x < 0 -> [{x := x + 1;}*@invariant(x > 0)] x > 0")
+    assert str(r.verdict) == "proved"           # vacuously: sanity says so, the verdict stays
+    assert r.sanity.vacuous
+    [a] = items(r, "assumptions")
+    assert a.status == "vacuous" and a.what == "x > 0 & x < 0"
+    # with the assumptions unsatisfiable the invariant is too: both are named
+    assert [i.status for i in items(r, "invariant")] == ["vacuous"]
+
+
+def test_invariant_false_with_the_assumptions_is_flagged():
+    # In a proved entry the invariant can only be false with the facts
+    # before the loop if those already are (init carries it from them):
+    # here the assumptions are fine and the test before the loop is not.
+    r = checked("x > 0 & y > 0 -> [?y < 0; {x := x + 1;}*@invariant(x > 0 & y < 0)] x > 0",
+                "Real x; Real y;")
+    assert str(r.verdict) == "proved"
+    [a] = items(r, "assumptions")
+    assert a.status == "ok"
+    [inv] = items(r, "invariant")
+    assert inv.status == "vacuous" and inv.what == "x > 0 & y < 0" and inv.where == "loop"
+    [t] = items(r, "test")
+    assert t.status == "vacuous" and t.what == "?y < 0"
+
+
+def test_a_branch_whose_test_never_passes_from_the_invariant_is_named():
+    # without the impossible test, x := -1 would break the invariant
+    r = checked("x >= 0 -> [{ {?x < 0; x := -1; ++ x := x + 1;} }*@invariant(x >= 0)] x >= 0")
+    assert str(r.verdict) == "proved"
+    assert r.sanity.vacuous
+    [t] = items(r, "test")
+    assert t.status == "vacuous" and t.what == "?x < 0"
+    assert t.where.startswith("loop / step / choice 1")
+    # the branch name is the one of the obligation table
+    assert any(o.obligation.branch.startswith(t.where) for o in r.obligations)
+    assert all(i.status == "ok" for i in r.sanity.items if i.check != "test")
+    assert (r.sanity.tests, r.sanity.tests_ok) == (1, 0)
+
+
+def test_a_test_passing_only_on_some_paths_is_not_flagged():
+    # after u := 0 the test u > 0 fails, after u := 1 it passes: a case
+    # split decided by an earlier choice, not an unreachable branch
+    r = checked("x >= 0 -> [{ {u := 0; ++ u := 1;} {?u > 0; x := x + u; ++ ?u <= 0;} }*"
+                "@invariant(x >= 0)] x >= 0", "Real x; Real u;")
+    assert str(r.verdict) == "proved"
+    assert not r.sanity.vacuous and r.sanity.tests_ok == r.sanity.tests == 2
+
+
+def test_a_test_passing_at_a_single_point_is_passable():
+    r = checked("x >= 0 -> [{ {?x = 0; x := 1; ++ x := x + 1;} }*@invariant(x >= 0)] x >= 0")
+    assert not r.sanity.vacuous and r.sanity.tests_ok == 1
+
+
+def test_an_ode_whose_domain_is_false_at_every_start_is_flagged():
+    r = checked("x >= 0 -> [{ {x' = 1 & x < 0} }*@invariant(x >= 0)] x >= 0")
+    assert str(r.verdict) == "proved"
+    [o] = items(r, "ode")
+    assert o.status == "vacuous" and "x' = 1" in o.what and "false at every start" in o.explanation
+
+
+def test_an_ode_that_can_only_run_for_duration_zero_is_flagged():
+    # starts at x = 0 with x' = -1 inside x >= 0: it leaves the domain at once
+    r = checked("x >= 0 -> [{ x := 0; {x' = -1 & x >= 0} }*@invariant(x >= 0)] x >= 0")
+    assert str(r.verdict) == "proved"
+    [o] = items(r, "ode")
+    assert o.status == "vacuous" and "duration 0" in o.explanation
+
+
+def test_an_ode_on_the_boundary_moving_inwards_runs():
+    # x = 0 on the boundary of x >= 0, but x' = 1 moves inside: shown by p'
+    r = checked("x >= 0 -> [{ x := 0; {x' = 1 & x >= 0} }*@invariant(x >= 0)] x >= 0")
+    [o] = items(r, "ode")
+    assert o.status == "ok"
+
+
+def test_an_ode_beyond_the_sufficient_check_is_not_shown_not_vacuous():
+    # x^5 >= 0 from x = 0 with x' = 1: the first non-zero derivative is the
+    # fifth, beyond the depth checked; the necessary condition holds, so
+    # nothing justifies "cannot run" either
+    assert sanity.DEPTH < 5
+    r = checked("x >= 0 -> [{ x := 0; {x' = 1 & x^5 >= 0} }*@invariant(x >= 0)] x >= 0")
+    [o] = items(r, "ode")
+    assert o.status == "not shown" and not r.sanity.vacuous
+    assert "no claim that it cannot run" in o.explanation
+
+
+def test_a_derivative_vanishing_once_fixed_values_are_substituted():
+    # x' = k*(x - 1) with k := 0 from x = 0 on the boundary of x >= 0: every
+    # derivative k^n*(x-1) vanishes at the start, none identically, unless
+    # the fixed k = 0 is substituted before differentiating
+    r = checked("x >= 0 -> [k := 0; x := 0; {x' = k*(x - 1) & x >= 0}] x >= 0", "Real x; Real k;")
+    assert str(r.verdict) == "proved", r.message
+    [o] = items(r, "ode")
+    assert o.status == "ok", o
+
+
+def test_braking_along_the_boundary_runs():
+    # vel^2/(2B) = d - pos is kept exactly while braking at -B: at the start
+    # p = 0, p' = 0, and p'' = acc*(acc + B)/B is constant along the flow
+    r = checked("B > 0 & vel > 0 & vel^2/(2*B) = d - pos -> "
+                "[acc := -B; {pos' = vel, vel' = acc & vel^2/(2*B) >= d - pos & vel >= 0}] "
+                "vel >= 0",
+                "Real pos; Real vel; Real acc; Real B; Real d;")
+    assert str(r.verdict) == "proved", r.message
+    [o] = items(r, "ode")
+    assert o.status == "ok", o
+
+
+@pytest.mark.parametrize("path", sorted(ENCODINGS.glob("*.kyx")), ids=lambda p: p.name)
+def test_the_four_models_pass_sanity(path):
+    [r] = check_file(str(path))
+    assert str(r.verdict) == "proved"
+    assert not r.sanity.vacuous
+    assert r.sanity.tests == r.sanity.tests_ok > 0
+    assert {i.check for i in r.sanity.items} == {"assumptions", "invariant", "ode"}
+    assert all(i.status == "ok" for i in r.sanity.items), r.sanity.items
+
+
+def test_undecided_queries_are_unknown_not_vacuous_nor_fine(monkeypatch):
+    def undecided(hyps, goal, timeout, session=None):
+        return z3backend.SolverResult("unknown", 0.0, "timeout")
+    monkeypatch.setattr(sanity.z3backend, "check_valid", undecided)
+    r = checked("x > 0 & x < 0 -> [{ {?x < 0; x := -1; ++ {x' = 1 & x < 0}} }*"
+                "@invariant(x > 0)] x > 0")
+    assert str(r.verdict) == "proved"
+    assert not r.sanity.vacuous
+    statuses = {i.check: i.status for i in r.sanity.items}
+    assert statuses == {"assumptions": "unknown", "invariant": "unknown", "test": "unknown",
+                        "ode": "unknown"}
+
+
+def test_sanity_is_computed_for_proved_entries_only():
+    r = checked("x >= 0 -> [{x := x - 1;}*@invariant(x >= 0)] x >= 0")
+    assert str(r.verdict) != "proved" and r.sanity is None
+    assert report.entry_json(r)["sanity"] is None
+
+
+def test_a_bug_in_sanity_never_changes_the_verdict(monkeypatch):
+    def boom(*a, **k):
+        raise RuntimeError("boom")
+    monkeypatch.setattr(sanity, "check", boom)
+    r = checked("x > 0 & x < 0 -> [{x := x + 1;}*@invariant(x > 0)] x > 0")
+    assert str(r.verdict) == "proved"
+    assert not r.sanity.vacuous and r.sanity.items[0].status == "unknown"
+    assert "internal error" in r.sanity.items[0].explanation
+
+
+def test_flag_in_verdict_line_json_and_report(tmp_path, capsys):
+    f = tmp_path / "vacuous.kyx"
+    f.write_text(problem(X, "x >= 0 -> [{ {?x < 0; x := -1; ++ x := x + 1;} }*"
+                            "@invariant(x >= 0)] x >= 0"))
+    code = cli.main(["check", str(f), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0                             # still proved: sanity decides nothing
+    sa = doc["results"][0]["sanity"]
+    assert sa["vacuous"] is True and len(sa["flags"]) == 1 and "?x < 0" in sa["flags"][0]
+    assert {i["check"]: i["status"] for i in sa["items"]}["test"] == "vacuous"
+    cli.main(["check", str(f), "--report", str(tmp_path / "out")])
+    out = capsys.readouterr().out
+    [line] = [ln for ln in out.splitlines() if "verdict:" in ln]
+    assert "PROVED" in line and "VACUOUS" in line
+    index = (tmp_path / "out" / "index.md").read_text()
+    assert "VACUOUS" in index and "?x < 0" in index
