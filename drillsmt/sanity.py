@@ -258,7 +258,8 @@ def _ode_item(group: List[Site], asker: _Asker) -> SanityItem:
         return SanityItem("ode", where, what, VACUOUS,
                           "the ODE can only run for duration 0: at every reachable start that "
                           "satisfies the domain, some domain atom is on its boundary and leaves "
-                          "it at once (its first Lie derivative has the wrong sign; Z3: unsat)")
+                          "it at once (its first non-zero Lie derivative has the wrong sign; "
+                          "Z3: unsat)")
     if UNKNOWN in verdicts and NOT_SHOWN not in verdicts:
         return SanityItem("ode", where, what, UNKNOWN,
                           "the solver did not decide whether the ODE can run")
@@ -271,7 +272,7 @@ def _ode_item(group: List[Site], asker: _Asker) -> SanityItem:
 
 _RUNS = ("runs for a positive duration from some reachable start on this branch (shown: the "
          "domain holds there, each atom strictly or, on its boundary, with a positive first "
-         "non-zero Lie derivative or one vanishing identically)")
+         "non-zero Lie derivative or one vanishing identically; or the start is an equilibrium)")
 
 
 def _ev(x: str) -> str:
@@ -329,7 +330,11 @@ class _Flow:
                 f = _runs(_nnf(self.dom), self, depth)
             except NotDifferentiable:
                 f = None
-            self.memo[key] = f
+            # or the start is an equilibrium: the solution stays there (it
+            # is unique where the right-hand side is defined), and so does
+            # the domain, which holds at the start
+            rest = conj([ir.Cmp("=", t, _ZERO) for t in self.field.values()])
+            self.memo[key] = rest if f is None else ir.Or(f, rest)
         f = self.memo[key]
         return None if f is None else substitute(f, self.at_start)
 
@@ -439,29 +444,47 @@ def _nondecreasing(q: ir.Term, fl: _Flow, depth: int) -> ir.Formula:
     return ir.Or(strict, ir.And(ir.Cmp("=", q, _ZERO), _nondecreasing(fl.lie(q), fl, depth - 1)))
 
 
-def _stays(f: Optional[ir.Formula], fl: _Flow) -> Optional[ir.Formula]:
+def _stays(f: Optional[ir.Formula], fl: _Flow, depth: int = DEPTH) -> Optional[ir.Formula]:
     """A necessary condition, at a start where ``f`` holds, for ``f`` to
     hold on some (0, e): along a solution of a polynomial or rational ODE
     every term is analytic, so each atom has one sign on some (0, e), and a
     disjunction holding there has a disjunct holding there. For
-    ``p > 0``/``p >= 0``: p > 0, or p = 0 and p' >= 0 (if p' < 0 it goes
-    negative at once); ``p = 0``: p' = 0 too; ``p != 0``: nothing. None
-    (no necessary condition known: nothing can be flagged) outside this."""
+    ``p > 0``/``p >= 0``: the first non-zero of p, p', p'', ... (up to
+    ``depth``, the last one only >= 0) is not negative (if it is, p goes
+    negative at once); ``p = 0``: p', p'', ... are 0 too; ``p != 0``:
+    nothing. None (no necessary condition known: nothing can be flagged)
+    outside this."""
     if f is None:
         return None
     if isinstance(f, (ir.TrueF, ir.FalseF)):
         return f
     if isinstance(f, (ir.And, ir.Or)):
-        l, r = _stays(f.left, fl), _stays(f.right, fl)
+        l, r = _stays(f.left, fl, depth), _stays(f.right, fl, depth)
         if l is None or r is None:
             return None
         return ir.And(l, r) if isinstance(f, ir.And) else ir.Or(l, r)
     if not isinstance(f, ir.Cmp):
         return None
     p, rel = _atom(f)
+    to_sympy(p, frozenset(fl.field))     # raises if p is no smooth term of the state
     if rel == "!=":
         return ir.TrueF()
-    dp = fl.lie(p)
     if rel == "=":
-        return ir.And(ir.Cmp("=", p, _ZERO), ir.Cmp("=", dp, _ZERO))
-    return ir.Or(ir.Cmp(">", p, _ZERO), ir.And(ir.Cmp("=", p, _ZERO), ir.Cmp(">=", dp, _ZERO)))
+        zeros, q = [], p
+        for _ in range(depth + 1):
+            if _is_zero(q):
+                break
+            zeros.append(ir.Cmp("=", q, _ZERO))
+            q = fl.lie(q)
+        return conj(zeros)
+    return _not_decreasing(p, fl, depth)
+
+
+def _not_decreasing(q: ir.Term, fl: _Flow, depth: int) -> ir.Formula:
+    """Necessary for q >= 0 on some (0, e), given q >= 0 at the start."""
+    if _is_zero(q):
+        return ir.TrueF()
+    if depth == 0:
+        return ir.Cmp(">=", q, _ZERO)
+    return ir.Or(ir.Cmp(">", q, _ZERO),
+                 ir.And(ir.Cmp("=", q, _ZERO), _not_decreasing(fl.lie(q), fl, depth - 1)))

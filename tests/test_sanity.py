@@ -103,6 +103,16 @@ def test_an_ode_on_the_boundary_moving_inwards_runs():
     assert o.status == "ok"
 
 
+def test_an_equilibrium_start_runs():
+    # y = x^2 holds along x' = x^2 only where x stays put: from x = 0 the
+    # derivatives of y - x^2 all vanish, none identically; the start is an
+    # equilibrium, so the constant solution runs for ever
+    r = checked("y = 0 -> [x := 0; {x' = x^2 & y = x^2}] y = 0", "Real x; Real y;")
+    assert str(r.verdict) == "proved", r.message
+    [o] = items(r, "ode")
+    assert o.status == "ok" and "equilibrium" in o.explanation
+
+
 def test_an_ode_beyond_the_sufficient_check_is_not_shown_not_vacuous():
     # x^5 >= 0 from x = 0 with x' = 1: the first non-zero derivative is the
     # fifth, beyond the depth checked; the necessary condition holds, so
@@ -191,3 +201,27 @@ def test_flag_in_verdict_line_json_and_report(tmp_path, capsys):
     assert "PROVED" in line and "VACUOUS" in line
     index = (tmp_path / "out" / "index.md").read_text()
     assert "VACUOUS" in index and "?x < 0" in index
+
+
+def test_two_corpus_models_with_dead_parts(corpus_dir):
+    # Checked by hand. STTT Example 9b: after xm := x2, xr := (xm + S)/2,
+    # with a = (S - x2)/2 the test reads 5/4*a^2 - a*v/2 + v^2/4 < a^2, that
+    # is (a - v)^2/4 < 0: the trajectory generator's branch never passes.
+    rs = {r.entry: r for r in check_file(str(corpus_dir / "projects-benchmarks-basic.kyx"),
+                                         timeout=2, search=0)}
+    r = rs["Benchmarks/Basic/STTT Tutorial: Example 9b"]
+    assert str(r.verdict) == "proved"
+    [t] = items(r, status="vacuous")
+    assert t.check == "test" and t.what.startswith("?5/4*(x2 - xr)^2")
+    assert t.where == "loop / step / choice 1 (xm := x2)"
+    # Ping pong (event-triggered): the ODE with domain x >= 5 starts, within
+    # the invariant x <= 5 & (x = 5 -> v <= 0), at x = 5 with v <= 0 and
+    # x'' = -g < 0: it leaves its domain at once, for every start.
+    rs = {r.entry: r for r in check_file(str(corpus_dir / "release-basictutorial.kyx"),
+                                         timeout=2, search=0)}
+    r = rs["Beginner Safety Tutorial/08: Event-triggered Ping Pong Ball"]
+    assert str(r.verdict) == "proved"
+    [o] = items(r, status="vacuous")
+    assert o.check == "ode" and o.what == "{x' = v, v' = -g & x >= 5}"
+    assert "duration 0" in o.explanation
+    assert [i.status for i in items(r, "ode")] == ["ok", "vacuous"]
