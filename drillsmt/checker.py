@@ -74,18 +74,18 @@ def check_file(path: str, timeout: float = DEFAULT_TIMEOUT, explain: bool = Fals
 
 
 def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEOUT,
-               explain: bool = False, search: float = SEARCH_SECONDS):
+               explain: bool = False, search: float = SEARCH_SECONDS, sanity: bool = True):
     try:
         archive = parse_archive(text, file)
     except DrillsmtError as e:
         return [EntryResult(file, "", Verdict.ERROR, 0.0, str(e))]
-    return [check_entry(file, text, archive, e, timeout, explain, search)
+    return [check_entry(file, text, archive, e, timeout, explain, search, sanity)
             for e in archive.entries]
 
 
 def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
                 timeout: float = DEFAULT_TIMEOUT, explain: bool = False,
-                search: float = SEARCH_SECONDS) -> EntryResult:
+                search: float = SEARCH_SECONDS, sanity: bool = True) -> EntryResult:
     t0 = time.perf_counter()
     try:
         model = elaborate(entry, file, text, archive.shared_definitions)
@@ -122,7 +122,7 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
             solved[ob.id] = res
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
                       model.constants, explain, search)
-    if decided.verdict == Verdict.PROVED:
+    if sanity and decided.verdict == Verdict.PROVED:
         decided = replace(decided, sanity=_sanity(generator.sites, decided.obligations, timeout,
                                                   session))
     return replace(decided, seconds=time.perf_counter() - t0)   # with replays and search

@@ -497,7 +497,7 @@ def mutants(path: Optional[str] = None, *, text: Optional[str] = None) -> List[M
 
 # ---------------------------------------------------------------- run
 def _check(text: str, file: str, timeout: float):
-    rs = checker.check_text(text, file, timeout)
+    rs = checker.check_text(text, file, timeout, sanity=False)   # only verdicts are shown
     return max((r.verdict for r in rs), default=Verdict.ERROR), rs
 
 
