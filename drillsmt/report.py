@@ -79,6 +79,7 @@ def sanity_json(sa) -> Optional[dict]:
                    "explanation": i.explanation} for i in sa.items],
         "tests": sa.tests,
         "tests_passable": sa.tests_ok,
+        "tests_unreached": sa.tests_unreached,
         "queries": sa.queries,
         "seconds": round(sa.seconds, 6),
     }
@@ -97,10 +98,11 @@ def sanity_summary(sa) -> str:
         return f"{c.get('ok', 0)}/{n} {noun}" if n else None
     bits = [part("assumptions", "assumptions satisfiable"),
             part("invariant", "invariants satisfiable"),
-            f"{sa.tests_ok}/{sa.tests} tests passable",
+            f"{sa.tests_ok}/{sa.tests} tests passable" +
+            (f" ({sa.tests_unreached} unreached)" if sa.tests_unreached else ""),
             part("ode", "ODEs run for positive time")]
     head = "VACUOUS" if sa.vacuous else "ok" if all(i.status == "ok" for i in sa.items) \
-        and sa.tests_ok == sa.tests else "incomplete"
+        and sa.tests_ok == sa.tests else "not all shown"
     return f"{head}: " + ", ".join(b for b in bits if b) + \
         f" ({sa.queries} queries, {sa.seconds:.3f} s)"
 

@@ -124,7 +124,8 @@ def check(sites: Sequence[Site], results: Sequence[ObligationResult], timeout: f
           session=None) -> Sanity:
     t0 = time.perf_counter()
     # the checker showed these branch prefixes (facts up to an ODE's domain
-    # at its start) contradictory: no need to ask again
+    # at its start) contradictory (that reason is given for nothing else):
+    # no need to ask again
     infeasible = {id(r.obligation.hypotheses[r.obligation.path - 1]): r.obligation
                   for r in results if r.reason.startswith("infeasible branch") and r.obligation.path}
     asker = _Asker(min(timeout, TIMEOUT), session or z3backend.Session(),
@@ -155,15 +156,18 @@ def check(sites: Sequence[Site], results: Sequence[ObligationResult], timeout: f
     for s in sites:
         if s.kind == "test":
             tests.setdefault(id(s.formula), []).append(s)
-    tests_ok = 0
+    tests_ok = unreached = 0
     for group in tests.values():
         item = _test_item(group, asker)
         if item is None:
             tests_ok += 1
-        elif item.status != "skip":
+        elif item.status == "skip":
+            unreached += 1
+        else:
             items.append(item)
     items += ode_items
-    return Sanity(tuple(items), len(tests), tests_ok, asker.queries, time.perf_counter() - t0)
+    return Sanity(tuple(items), len(tests), tests_ok, asker.queries, time.perf_counter() - t0,
+                  unreached)
 
 
 def _plain_item(check: str, s: Site, asker: _Asker, what: str) -> SanityItem:

@@ -90,12 +90,14 @@ class SanityItem:
 class Sanity:
     """Is a proof vacuous? Diagnostics only: they never change a verdict.
     ``items`` lists every assumption, invariant and ODE check and every
-    test that is not shown passable; ``tests``/``tests_ok`` count the tests."""
+    test that is not shown passable; ``tests``/``tests_ok`` count the tests,
+    ``tests_unreached`` those no path reaches (an earlier item is the cause)."""
     items: Tuple[SanityItem, ...]
     tests: int = 0
     tests_ok: int = 0
     queries: int = 0
     seconds: float = 0.0
+    tests_unreached: int = 0
 
     @property
     def vacuous(self) -> bool:

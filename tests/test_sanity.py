@@ -38,6 +38,13 @@ def test_unsatisfiable_assumptions_are_flagged():
     assert [i.status for i in items(r, "invariant")] == ["vacuous"]
 
 
+def test_tests_behind_a_vacuous_item_are_counted_unreached_not_flagged():
+    r = checked("x > 0 & x < 0 -> [{ {?x > 5; x := x + 1; ++ x := 2;} }*@invariant(x > 0)] x > 0")
+    assert [i.check for i in items(r, status="vacuous")] == ["assumptions", "invariant"]
+    assert (r.sanity.tests, r.sanity.tests_ok, r.sanity.tests_unreached) == (1, 0, 1)
+    assert "1 unreached" in report.sanity_summary(r.sanity)
+
+
 def test_invariant_false_with_the_assumptions_is_flagged():
     # In a proved entry the invariant can only be false with the facts
     # before the loop if those already are (init carries it from them):
