@@ -250,7 +250,10 @@ def _ode_item(group: List[Site], asker: _Asker) -> SanityItem:
     # Nothing shown: is it justified to say it cannot run for positive time?
     for fl in starts:
         stays = fl.stays()
-        n = asker.ask(fl.base + (stays,)) if stays is not None else "sat"
+        # without the divisors asked non-zero: a start where one vanishes
+        # then counts as one that may run (Z3's x/0 is any value), so that
+        # the flag never rests on that extra assumption
+        n = asker.ask(fl.plain + (stays,)) if stays is not None else "sat"
         verdicts.append("zero time" if n == "unsat" else NOT_SHOWN if n == "sat" else UNKNOWN)
     where = _where(group[0].path)
     if verdicts and all(v == "no start" for v in verdicts):
@@ -315,9 +318,11 @@ class _Flow:
         at_start = {_ev(x): env.get(x, ir.Var(x)) for x in xs}
         defined = [ir.Cmp("!=", substitute(d, at_start), _ZERO)
                    for d in divisors(dom) + [d for t in field.values() for d in divisors(t)]]
-        # ``plain`` decides "no start": unsat there holds whatever x/0 means.
-        # The other queries also ask every divisor non-zero at the start: a
-        # solution exists and every term is smooth only where they are defined.
+        # ``plain`` decides the flags ("no start", and with the necessary
+        # condition "zero time"): unsat there holds whatever x/0 means. The
+        # sufficient condition is asked with ``base``, every divisor non-zero
+        # at the start: a solution exists and every term is smooth only where
+        # they are defined.
         plain = s.facts + (substitute(domain, env),)
         return cls(s, dom, field, at_start, plain, plain + tuple(defined), memo)
 
