@@ -93,14 +93,12 @@ class _Asker:
         if self.refuted(hyps):
             return "unsat"
         self.queries += 1
-        r = z3backend.check_valid(hyps, ir.FalseF(), self.timeout, self.session)
-        if r.status == "valid":
+        ans = z3backend.satisfiable(hyps, self.timeout, self.session)
+        if ans == "unsat":
             self.unsat.append(hyps)
-            return "unsat"
-        if r.status == "invalid" and not r.approximate:
+        elif ans == "sat":
             self.sat.append(hyps)
-            return "sat"
-        return "unknown"
+        return ans
 
 
 def _where(path: Tuple[str, ...]) -> str:

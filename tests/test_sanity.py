@@ -164,9 +164,9 @@ def test_the_four_models_pass_sanity(path):
 
 
 def test_undecided_queries_are_unknown_not_vacuous_nor_fine(monkeypatch):
-    def undecided(hyps, goal, timeout, session=None):
-        return z3backend.SolverResult("unknown", 0.0, "timeout")
-    monkeypatch.setattr(sanity.z3backend, "check_valid", undecided)
+    def undecided(hyps, timeout, session=None):
+        return "unknown"
+    monkeypatch.setattr(sanity.z3backend, "satisfiable", undecided)
     r = checked("x > 0 & x < 0 -> [{ {?x < 0; x := -1; ++ {x' = 1 & x < 0}} }*"
                 "@invariant(x > 0)] x > 0")
     assert str(r.verdict) == "proved"
@@ -174,6 +174,16 @@ def test_undecided_queries_are_unknown_not_vacuous_nor_fine(monkeypatch):
     statuses = {i.check: i.status for i in r.sanity.items}
     assert statuses == {"assumptions": "unknown", "invariant": "unknown", "test": "unknown",
                         "ode": "unknown"}
+
+
+def test_satisfiable_answers_three_ways():
+    from drillsmt.frontend.parser import parse_formula
+    f = lambda t: parse_formula(t)
+    assert z3backend.satisfiable((f("x > 0"), f("x < 1")), 2.0) == "sat"
+    assert z3backend.satisfiable((f("x > 0"), f("x^2 < 0")), 2.0) == "unsat"
+    # a witness that needs 1/0 is no witness; nor one through a stand-in
+    assert z3backend.satisfiable((f("y = 0"), f("1/y = 3")), 2.0) == "unknown"
+    assert z3backend.satisfiable((f("exp(x) = 0"),), 2.0) == "unknown"
 
 
 def test_sanity_is_computed_for_proved_entries_only():

@@ -235,3 +235,30 @@ def _decimal(q: Fraction, digits: int = 12) -> str:
     if q.denominator == 1:
         return str(q.numerator)
     return f"{float(q):.{digits}g}"
+
+
+def satisfiable(hypotheses, timeout_s: float, session: Optional[Session] = None) -> str:
+    """Are the hypotheses satisfiable together? For diagnostics (the sanity
+    checks), which need three answers where ``contradictory`` gives two:
+    "unsat" only on Z3's unsat (with the divisor rule of ``_assertions``,
+    so whatever x/0 means); "sat" only with a real witness (no uninterpreted
+    stand-ins, no divisor zero in the model); else "unknown". One pipeline,
+    the one that gives models: a satisfiable query is the usual case here,
+    and the lean _PROVE would only come back "unknown" on it."""
+    q = (session or Session()).query(hypotheses, ir.FalseF())
+    if isinstance(q, SolverResult):
+        return "unknown"
+    hs = list(q.hypotheses)
+    quantified = any(t.quantified for t in hs)
+    uninterpreted = any(t.uninterpreted for t in hs)
+    assertions, zeros = _assertions(hs, None)
+    s = _solver(quantified, uninterpreted, timeout_s, _MODEL)
+    s.add(*assertions)
+    r = s.check()
+    if r == z3.unsat:
+        return "unsat"
+    if r == z3.sat and not uninterpreted:
+        m = s.model()
+        if not any(z3.is_true(m.eval(eq, model_completion=True)) for _, eq in zeros):
+            return "sat"
+    return "unknown"
