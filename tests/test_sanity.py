@@ -242,3 +242,16 @@ def test_two_corpus_models_with_dead_parts(corpus_dir):
     assert o.check == "ode" and o.what == "{x' = v, v' = -g & x >= 5}"
     assert "duration 0" in o.explanation
     assert [i.status for i in items(r, "ode")] == ["ok", "vacuous"]
+
+
+def test_the_vacuous_mutant_of_model_4_is_flagged(tmp_path):
+    # README (mutation): `t := -1` survives as "vacuously safe"; the domain
+    # 0 <= t <= T is false at the start of every flow, and sanity says so
+    text = (ENCODINGS / "4-time-triggered.kyx").read_text()
+    assert text.count("t := 0;") == 1
+    f = tmp_path / "m4.kyx"
+    f.write_text(text.replace("t := 0;", "t := -1;"))
+    [r] = check_file(str(f))
+    assert str(r.verdict) == "proved" and r.sanity.vacuous
+    [o] = items(r, status="vacuous")
+    assert o.check == "ode" and "t' = 1" in o.what and "false at every start" in o.explanation
