@@ -51,6 +51,8 @@ from .logic.obligations import Site
 from .verdict import ObligationResult, Sanity, SanityItem
 
 TIMEOUT = 2.0        # seconds per query, at most: sanity must not dominate `check`
+BUDGET = 10.0        # seconds per entry: later questions are answered "unknown" (a safety
+                     # cap for pathological entries; the models take a few milliseconds)
 DEPTH = 3            # Lie derivatives tried for a non-strict domain atom at its boundary
 
 OK, VACUOUS, NOT_SHOWN, UNKNOWN = "ok", "vacuous", "not shown", "unknown"
@@ -68,7 +70,7 @@ class _Asker:
 
     def __init__(self, timeout: float, session, unsat=()):
         self.timeout, self.session = timeout, session
-        self.queries = 0
+        self.queries, self.spent = 0, 0.0
         self.sat: List[tuple] = []
         # facts known unsatisfiable (and so is every extension of them):
         # the checker's infeasible branches, and our own unsat answers
@@ -92,8 +94,12 @@ class _Asker:
             return "sat"
         if self.refuted(hyps):
             return "unsat"
+        if self.spent >= BUDGET:
+            return "unknown"
         self.queries += 1
-        ans = z3backend.satisfiable(hyps, self.timeout, self.session)
+        t0 = time.perf_counter()
+        ans = z3backend.satisfiable(hyps, min(self.timeout, BUDGET - self.spent), self.session)
+        self.spent += time.perf_counter() - t0
         if ans == "unsat":
             self.unsat.append(hyps)
         elif ans == "sat":

@@ -186,6 +186,13 @@ def test_satisfiable_answers_three_ways():
     assert z3backend.satisfiable((f("exp(x) = 0"),), 2.0) == "unknown"
 
 
+def test_a_spent_budget_gives_unknown(monkeypatch):
+    monkeypatch.setattr(sanity, "BUDGET", 0.0)
+    r = checked("x > 0 & x < 0 -> [{x := x + 1;}*@invariant(x > 0)] x > 0")
+    assert r.sanity.queries == 0 and not r.sanity.vacuous
+    assert {i.status for i in r.sanity.items} == {"unknown"}
+
+
 def test_sanity_is_computed_for_proved_entries_only():
     r = checked("x >= 0 -> [{x := x - 1;}*@invariant(x >= 0)] x >= 0")
     assert str(r.verdict) != "proved" and r.sanity is None
