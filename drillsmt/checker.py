@@ -121,7 +121,8 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
             solved[ob.id] = res
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
                       model.constants, explain, search)
-    return replace(decided, seconds=time.perf_counter() - t0)   # with replays and search
+    return replace(decided, seconds=time.perf_counter() - t0,   # with replays and search
+                   timeout=timeout, seed=z3backend.SEED)
 
 
 class _Pool:

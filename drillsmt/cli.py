@@ -1,6 +1,7 @@
 """Command line.
 
     python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--report DIR]
+                                           [--certificate FILE]
     python -m drillsmt export PATH... --smt2 DIR
     python -m drillsmt mutate FILE [--timeout S] [--json]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
@@ -11,7 +12,9 @@
 entry that is not proved, a Markdown report DIR/<file-stem>--<entry>.md
 with PNG plots of the replayed run next to it, and DIR/index.md listing
 all entries; with it, replays may integrate flows numerically for a better
-classification (that never changes a verdict). ``export`` writes every
+classification (that never changes a verdict). ``--certificate FILE`` writes
+the obligations of every proved entry as one SMT-LIB script for any solver
+to re-check (``drillsmt.certificate``). ``export`` writes every
 obligation as a standalone SMT-LIB 2 file. ``mutate`` checks mutants of a
 model's controller and lists those still proved (``drillsmt.mutate``).
 ``fuzz`` searches for runs that violate the postcondition or the loop
@@ -40,7 +43,7 @@ import os
 import sys
 import time
 
-from . import checker, fuzzing, mutate, report, simulation
+from . import certificate, checker, fuzzing, mutate, report, simulation
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -83,6 +86,9 @@ def main(argv=None) -> int:
     c.add_argument("--search", type=float, default=checker.SEARCH_SECONDS, metavar="SECONDS",
                    help="cap on the falsification search per entry that is not proved "
                         f"(default {checker.SEARCH_SECONDS:g}; 0: no search)")
+    c.add_argument("--certificate", metavar="FILE",
+                   help="write the obligations of every proved entry as one SMT-LIB script "
+                        "(one push/pop block per obligation, each expected unsat)")
     c.add_argument("--report", metavar="DIR",
                    help="write a Markdown report with plots for each entry not proved, "
                         "and DIR/index.md")
@@ -119,6 +125,12 @@ def main(argv=None) -> int:
         except report.ReportError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
             return EXIT_ERROR
+    if args.certificate is not None:
+        try:
+            certificate.prepare(args.certificate)
+        except certificate.CertificateError as e:
+            print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
     explain = args.report is not None
     checker.set_jobs(args.jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
@@ -146,6 +158,14 @@ def main(argv=None) -> int:
         except report.ReportError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
             return EXIT_ERROR
+    if args.certificate is not None:
+        try:
+            certified = certificate.write_certificate(results, args.certificate)
+        except certificate.CertificateError as e:
+            print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
+        if not args.json:
+            print(f"certificate: {args.certificate} ({certified} obligations)")
     if args.json:
         print(report.results_json(results))
     else:

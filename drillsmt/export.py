@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import re
-from typing import List
+from typing import List, Tuple
 
 from .backends import smtlib
 from .checker import read_text
@@ -28,6 +28,24 @@ from .logic.rules import generate
 def _slug(name: str) -> str:
     s = re.sub(r"[^A-Za-z0-9]+", "-", name).strip("-")
     return s[:80] or "entry"
+
+
+def obligation_query(writer: smtlib.Writer, ob) -> Tuple[str, str]:
+    """The SMT-LIB assertions (declarations included, no ``check-sat``) whose
+    unsatisfiability means that obligation ``ob`` is valid, and the smallest
+    standard logic they need: the very query the back end decides
+    (``smtlib.validity_query``). Raises ``smtlib.NotFirstOrder``."""
+    hs = smtlib.conjunct_texts(writer, ob.hypotheses)
+    g = writer.formula(ob.goal)
+    query, _ = smtlib.validity_query(hs, g)
+    texts = hs + [g]
+    if any(t.quantified for t in texts):
+        logic = "ALL"
+    elif any(t.uninterpreted for t in texts):
+        logic = "QF_UFNRA"
+    else:
+        logic = "QF_NRA"
+    return query, logic
 
 
 def export_file(path: str, out_dir: str) -> List[str]:
@@ -52,19 +70,16 @@ def export_file(path: str, out_dir: str) -> List[str]:
                 skipped.append(f"{ob.id} {ob.rule} on {ob.branch}: {ob.failure}")
                 continue
             try:
-                hs = smtlib.conjunct_texts(writer, ob.hypotheses)
-                g = writer.formula(ob.goal)
+                query, logic = obligation_query(writer, ob)
             except smtlib.NotFirstOrder as e:
                 skipped.append(f"{ob.id} {ob.rule} on {ob.branch}: not first-order ({e})")
                 continue
-            query, _ = smtlib.validity_query(hs, g)
-            plain = not any(t.quantified or t.uninterpreted for t in hs + [g])
             body = [
                 f"; drillsmt obligation {ob.id} of \"{entry.name}\" ({path})",
                 f"; rule: {ob.rule}",
                 f"; branch: {ob.branch}",
                 "; expected: unsat means the obligation is valid",
-                f"(set-logic {'QF_NRA' if plain else 'ALL'})",
+                f"(set-logic {logic})",
                 query,
                 "(check-sat)",
                 "",

@@ -49,6 +49,8 @@ def entry_json(r: EntryResult) -> dict:
         "seconds": round(r.seconds, 6),
         "message": r.message,
         "notes": list(r.notes),
+        "timeout": r.timeout,
+        "seed": r.seed,
         "obligations": [
             {
                 "id": o.obligation.id,
@@ -102,6 +104,11 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
                                           for i, c in enumerate(row)))
         total = sum(o.seconds for o in r.obligations)
         lines.append(f"   {len(r.obligations)} obligations, solver time {total:.3f} s")
+        if r.verdict == Verdict.PROVED:
+            solvers = sorted({o.solver for o in r.obligations if o.used and o.solver})
+            limit = f"{r.timeout:g} s" if r.timeout is not None else "not recorded"
+            lines.append(f"   proved by {', '.join(solvers) or 'no solver'}, seed {r.seed}, "
+                         f"timeout {limit} per obligation")
     for n in r.notes:
         lines.append(f"   note: {n}")
     if r.counterexample is not None:

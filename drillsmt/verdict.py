@@ -86,3 +86,7 @@ class EntryResult:
     obligations: Tuple[ObligationResult, ...] = ()
     counterexample: Optional[Counterexample] = None
     notes: Tuple[str, ...] = ()
+    # how the obligations were solved: seconds per obligation and the
+    # solver's random seed (None: nothing was solved, e.g. a parse error)
+    timeout: Optional[float] = None
+    seed: Optional[int] = None
