@@ -50,8 +50,10 @@ def read_text(path: str) -> str:
         text = data[: e.start].decode("utf-8", "replace")
         line = text.count("\n") + 1
         col = e.start - (text.rfind("\n") + 1) + 1
+        shown = data.decode("utf-8", "replace").split("\n")[line - 1].rstrip("\r")
         raise KyxSyntaxError(path, line, col, "UTF-8 text",
-                             f"byte 0x{data[e.start]:02x}") from None
+                             f"byte 0x{data[e.start]:02x}", shown,
+                             "save the file as UTF-8") from None
 
 
 def check_file(path: str, timeout: float = DEFAULT_TIMEOUT, explain: bool = False,
@@ -69,6 +71,9 @@ def check_file(path: str, timeout: float = DEFAULT_TIMEOUT, explain: bool = Fals
         archive = parse_archive(text, path)
     except DrillsmtError as e:
         return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
+    except Exception as e:  # a bug in the front end: this file fails, the others run
+        return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0,
+                            f"{path}: internal error (please report): {type(e).__name__}: {e}")]
     return [check_entry(path, text, archive, e, timeout, explain, search)
             for e in archive.entries]
 
@@ -79,6 +84,9 @@ def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEO
         archive = parse_archive(text, file)
     except DrillsmtError as e:
         return [EntryResult(file, "", Verdict.ERROR, 0.0, str(e))]
+    except Exception as e:  # a bug in the front end, reported as such
+        return [EntryResult(file, "", Verdict.ERROR, 0.0,
+                            f"{file}: internal error (please report): {type(e).__name__}: {e}")]
     return [check_entry(file, text, archive, e, timeout, explain, search)
             for e in archive.entries]
 

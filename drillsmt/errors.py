@@ -16,19 +16,22 @@ class KyxSyntaxError(DrillsmtError):
     """A .kyx text that cannot be read, with the place where reading stopped.
 
     ``str()`` gives ``file:line:col: expected X, found Y`` followed by the
-    offending source line and a caret under the column.
+    offending source line, a caret under the column and, where a common
+    mistake explains the failure, a line ``hint: ...``.
     """
 
     def __init__(self, file: str, line: int, col: int, expected: str, found: str,
-                 source_line: str = ""):
+                 source_line: str = "", hint: str = ""):
         self.file, self.line, self.col = file, line, col
         self.expected, self.found, self.source_line = expected, found, source_line
+        self.hint = hint
         super().__init__(self._render())
 
     def _render(self) -> str:
         head = f"{self.file}:{self.line}:{self.col}: expected {self.expected}, found {self.found}"
         caret = " " * (self.col - 1) + "^"
-        return f"{head}\n  {self.source_line}\n  {caret}"
+        tail = f"\n  hint: {self.hint}" if self.hint else ""
+        return f"{head}\n  {self.source_line}\n  {caret}{tail}"
 
 
 class KyxSemanticError(KyxSyntaxError):

@@ -275,3 +275,60 @@ def test_corpus_elaboration_failures_are_the_known_ones(corpus_dir):
     # (SOURCES.md: "error" is an honest answer there).
     assert sorted(n for _, n, _ in bad) == ["Primes in evolution domain constraints (2)",
                                             "Primes in evolution domain constraints (3)"]
+
+
+# ------------------------------------------------- known gaps, now closed
+def _err(text):
+    with pytest.raises(KyxSyntaxError) as ei:
+        a = parse_archive(text, "g.kyx")
+        for e in a.entries:
+            elaborate(e, "g.kyx", text, a.shared_definitions)
+    return ei.value
+
+
+def _entry(problem, defs=""):
+    d = f"Definitions {defs} End.\n" if defs else ""
+    return f'ArchiveEntry "g"\n{d}ProgramVariables Real x; End.\nProblem {problem} End.\nEnd.\n'
+
+
+def test_reverse_arrow_before_a_number_gets_a_hint():
+    # KeYmaera X lexes x<-1 as x <- 1 (reverse implication); so does drillsmt,
+    # and the failure says so
+    e = _err(_entry("x<-1 -> x < 0"))
+    assert (e.line, e.col) == (3, 14)
+    assert "'<-' at 3:10 is the reverse implication" in e.hint and "'< -1'" in e.hint
+    assert str(e).splitlines()[-1].strip().startswith("hint: ")
+    # the spaced form is the comparison, and is read as such
+    from conftest import verdict_of
+    assert verdict_of(_entry("x < -1 -> x < 0")) == "proved"
+    # a genuine reverse implication gets no hint
+    assert parse_archive(_entry("x < 0 <- x < -1"), "g.kyx")
+
+
+def test_number_followed_by_letters():
+    e = _err(_entry("x >= 1e5 -> x >= 0"))
+    assert (e.line, e.col) == (3, 15) and "no exponent notation" in e.hint
+    e = _err(_entry("2x > 0"))
+    assert (e.line, e.col) == (3, 10) and "write 2*x" in e.hint
+
+
+def test_bool_parameters_are_named_as_unsupported():
+    e = _err(_entry("p(true)", "Bool p(Bool b) <-> b;"))
+    assert (e.line, e.col) == (4, 11) and "Bool-typed parameter 'b'" in e.hint
+
+
+def test_real_symbol_used_as_a_formula():
+    e = _err(_entry("x -> x > 0"))
+    assert "a real-valued symbol" in e.found and (e.line, e.col) == (3, 9)
+
+
+def test_right_nested_powers():
+    from conftest import verdict_of
+    t = parse_archive(_entry("x = 2^3^2"), "g.kyx").entries[0].problem.right
+    assert isinstance(t, ir.BinOp) and t.op == "^" and isinstance(t.right, ir.BinOp)
+    # 2^(3^2) = 512, not (2^3)^2 = 64: the exponent is folded exactly
+    assert verdict_of(_entry("true -> 2^3^2 = 512")) == "proved"
+    assert verdict_of(_entry("true -> 2^3^2 != 64")) == "proved"
+    assert verdict_of(_entry("true -> 2^3^2 = 64")) == "refuted"
+    assert verdict_of(_entry("x = 2 -> x^(1+1) = 4")) == "proved"
+    assert verdict_of(_entry("x = 2 -> x^(1/2) = 4")) == "unknown"      # not an integer

@@ -155,6 +155,9 @@ class _Elaborator:
         if isinstance(f, ir.PredApp):
             args = tuple(self.term(a, bound, stack) for a in f.args)
             d = self.preds.get(f.name)
+            if d is None and (f.name in self.state or f.name in self.funcs):
+                raise self.err(f, "a formula", f"'{f.name}', a real-valued symbol (a "
+                                               f"comparison is missing)")
             if d is None:
                 raise self.err(f, "a declared predicate", f"'{f.name}' (not declared)")
             arity = len(d.params or ())

@@ -72,10 +72,10 @@ class Lexer:
         i = bisect.bisect_right(self._starts, offset) - 1
         return i + 1, offset - self._starts[i] + 1
 
-    def error(self, offset: int, expected: str, found: str) -> KyxSyntaxError:
+    def error(self, offset: int, expected: str, found: str, hint: str = "") -> KyxSyntaxError:
         line, col = self.where(offset)
         src = self.lines[line - 1] if line - 1 < len(self.lines) else ""
-        return KyxSyntaxError(self.file, line, col, expected, found, src.rstrip("\r"))
+        return KyxSyntaxError(self.file, line, col, expected, found, src.rstrip("\r"), hint)
 
     def tokens(self) -> list[Token]:
         out: list[Token] = []
@@ -89,6 +89,15 @@ class Lexer:
                 raise self.error(i, "'*/' closing this comment", "end of file")
             if kind == "open_string":
                 raise self.error(i, "'\"' closing this string", "end of file")
+            if kind == "number" and m.end() < n and (text[m.end()].isalpha()
+                                                     or text[m.end()] == "_"):
+                # "2x" or "1e5": .kyx has neither juxtaposition nor exponents
+                word = re.match(r"[A-Za-z_][A-Za-z0-9_]*", text[m.end():]).group()
+                hint = (f"numbers have no exponent notation in .kyx: write {m.group()}*10^"
+                        f"{word[1:]}" if re.fullmatch(r"[eE]\d+", word) else
+                        f"write {m.group()}*{word} for a product")
+                raise self.error(m.end(), f"an operator after the number {m.group()}",
+                                 repr(word), hint)
             if kind not in ("ws", "comment"):
                 tok_text = m.group()
                 if kind == "backslash":

@@ -39,6 +39,7 @@ class Parser:
         # Packrat memo for terms and formulas by start token: without it the
         # term-or-formula backtracking at '(' is exponential in the nesting.
         self._memo: dict = {}
+        self._bool_params: list = []    # (function, parameter) declared Bool: unsupported
 
     # ---------------------------------------------------------- helpers
     @property
@@ -106,7 +107,34 @@ class Parser:
             found, expected = self.tok, {"input"}
         exp = " or ".join(sorted(expected)) if len(expected) <= 4 else \
             ", ".join(sorted(expected)[:4]) + ", ..."
-        return self.lexer.error(found.offset, exp, found.describe())
+        return self.lexer.error(found.offset, exp, found.describe(), self._hint(idx))
+
+    def _hint(self, idx: int) -> str:
+        hint = self._arrow_hint(idx)
+        if not hint and self._bool_params and "a term" in self._far[1]:
+            f, b = self._bool_params[0]
+            hint = (f"'{f}' has the Bool-typed parameter '{b}': drillsmt reads only Real "
+                    f"parameters, so arguments must be terms")
+        return hint
+
+    def _arrow_hint(self, idx: int) -> str:
+        """Explain a failure that follows ``x<-1``: KeYmaera X, and drillsmt
+        with it, reads ``<-`` as the reverse implication, so that text means
+        ``x <- 1`` and not ``x < -1``. Only a ``<-`` written directly before
+        a number or a name, on the line of the failure, gets the hint."""
+        toks = self.toks
+        line = toks[idx].line if 0 <= idx < len(toks) else None
+        for k in range(min(idx, len(toks) - 2), 0, -1):
+            t = toks[k]
+            if t.line != line:
+                break
+            nxt = toks[k + 1]
+            if (t.kind == "symbol" and t.text == "<-" and nxt.offset == t.offset + 2
+                    and nxt.kind in ("number", "ident")):
+                return (f"'<-' at {t.line}:{t.col} is the reverse implication (as in "
+                        f"KeYmaera X); for a comparison with a negative value write "
+                        f"'< -{nxt.text}'")
+        return ""
 
     def run(self, fn: Callable):
         try:
@@ -242,6 +270,8 @@ class Parser:
                     self.i += 1
                     pn = self.ident("a parameter name")
                     ps.append(ir.Param(ps_sort.text, pn.text))
+                    if ps_sort.text == "Bool":
+                        self._bool_params.append((nt.text, pn.text))
                     if not self.accept(","):
                         break
                 self.expect(")")
