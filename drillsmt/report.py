@@ -105,10 +105,7 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
         total = sum(o.seconds for o in r.obligations)
         lines.append(f"   {len(r.obligations)} obligations, solver time {total:.3f} s")
         if r.verdict == Verdict.PROVED:
-            solvers = sorted({o.solver for o in r.obligations if o.used and o.solver})
-            limit = f"{r.timeout:g} s" if r.timeout is not None else "not recorded"
-            lines.append(f"   proved by {', '.join(solvers) or 'no solver'}, seed {r.seed}, "
-                         f"timeout {limit} per obligation")
+            lines.append(f"   proved: {_proof_record(r)}")
     for n in r.notes:
         lines.append(f"   note: {n}")
     if r.counterexample is not None:
@@ -510,6 +507,15 @@ def _run_lines(r: EntryResult, ob, plots, plot_error) -> List[str]:
     return L
 
 
+def _proof_record(r: EntryResult) -> str:
+    """How a proved entry was proved: obligations, solvers, seed, timeout."""
+    used = [o for o in r.obligations if o.used]
+    solvers = sorted({o.solver for o in used if o.solver})
+    limit = f"{r.timeout:g} s" if r.timeout is not None else "not recorded"
+    return (f"{len(used)} obligations by {', '.join(solvers) or 'no solver'}, seed {r.seed}, "
+            f"timeout {limit} per obligation")
+
+
 def index_markdown(results: Sequence[EntryResult], names: Sequence[str]) -> str:
     counts: Dict[str, int] = {}
     for r in results:
@@ -521,7 +527,8 @@ def index_markdown(results: Sequence[EntryResult], names: Sequence[str]) -> str:
          "| file | entry | verdict | classification | report |", "|---|---|---|---|---|"]
     for r, base in zip(results, names):
         cls = explain.classification(r)
-        link = f"[report]({base}.md)" if r.verdict != Verdict.PROVED else "proved: no report"
+        link = f"[report]({base}.md)" if r.verdict != Verdict.PROVED else \
+            f"proved: no report; {_proof_record(r)}"
         L.append(f"| `{_md_cell(r.file)}` | {_md_cell(r.entry or '')} | `{r.verdict}` | "
                  f"{cls} | {link} |")
     return "\n".join(L) + "\n"

@@ -119,3 +119,18 @@ def test_unwritable_certificate_exits_2_before_solving(tmp_path):
         assert code == 2 and "Traceback" not in out + err
         assert "drillsmt: error:" in err and "PROVED" not in out
     assert list(tmp_path.iterdir()) == []        # nothing half-written
+
+
+def test_text_and_report_index_record_how_it_was_proved(tmp_path, capsys):
+    from drillsmt import cli
+    src = tmp_path / "inc.kyx"
+    src.write_text(SMALL)
+    code = cli.main(["check", str(src), "--timeout", "4", "--search", "0",
+                     "--report", str(tmp_path / "rep")])
+    out = capsys.readouterr().out
+    assert code == 1
+    version = z3.get_version_string()
+    assert out.count(f"proved: 1 obligations by z3 {version}, seed 0, timeout 4 s per "
+                     f"obligation") == 2          # "inc" and "division"
+    index = (tmp_path / "rep" / "index.md").read_text()
+    assert f"by z3 {version}, seed 0, timeout 4 s" in index

@@ -111,10 +111,16 @@ class Parser:
 
     def _hint(self, idx: int) -> str:
         hint = self._arrow_hint(idx)
-        if not hint and self._bool_params and "a term" in self._far[1]:
-            f, b = self._bool_params[0]
-            hint = (f"'{f}' has the Bool-typed parameter '{b}': drillsmt reads only Real "
-                    f"parameters, so arguments must be terms")
+        if not hint and self._bool_params and "a term" in self._far[1] and 0 < idx < len(
+                self.toks) and self.toks[idx - 1].text in ("(", ","):
+            # a formula given as an argument of a function with a Bool parameter
+            line = self.toks[idx].line
+            before = {t.text for t in self.toks[:idx] if t.line == line}
+            for f, b in self._bool_params:
+                if f in before:
+                    hint = (f"'{f}' has the Bool-typed parameter '{b}': drillsmt reads only "
+                            f"Real parameters, so arguments must be terms")
+                    break
         return hint
 
     def _arrow_hint(self, idx: int) -> str:
