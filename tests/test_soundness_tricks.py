@@ -132,6 +132,38 @@ CASES = [
      "x = 0 & y = 0 -> [{x' = 1}; {y' = 1}]x >= y", "", INVALID),
     ("superlinear ODE, an unbounded post", "Real x;",
      "x = 1 -> [{x' = x^2}]x <= 100", "", INVALID),
+    # the domain x <= 0 | x >= 1 holds at t = 0 and t = 2, not in between: the
+    # run cannot jump the gap, so x < 1 holds (valid; a checker that looked
+    # at the domain only at the end would refute it)
+    ("a non-convex domain cannot be jumped", "Real x;",
+     "x = 0 -> [{x' = 1 & x <= 0 | x >= 1}]x < 1", "", VALID | {"unproved", "unknown"}),
+    # dI on A -> C is sound only if A is constant along the flow
+    ("a cut whose antecedent changes along the flow", "Real x; Real y;",
+     "x = 0 & y = 0 -> [{x' = 1, y' = -1}@invariant(x >= 1 -> y >= 0)](x >= 1 -> y >= 0)",
+     "", INVALID),
+    # x' = x - 1 is not g*x for a polynomial g: no Darboux argument for x > 0
+    ("Darboux needs a polynomial cofactor", "Real x;", "x > 0 -> [{x' = x - 1}]x > 0", "",
+     INVALID),
+    ("Darboux with a shifted polynomial", "Real x;", "x > 1 -> [{x' = x - 1}]x > 1", "", VALID),
+    ("a circle invariant bounds x non-strictly", "Real x; Real y;",
+     "x = 1 & y = 0 -> [{x' = y, y' = -x}@invariant(x^2 + y^2 = 1)]x <= 1", "", VALID),
+    ("a circle invariant does not bound x strictly", "Real x; Real y;",
+     "x = 1 & y = 0 -> [{x' = y, y' = -x}@invariant(x^2 + y^2 = 1)]x < 1", "", INVALID),
+    ("a circle is no invariant of a hyperbolic flow", "Real x; Real y;",
+     "x = 1 & y = 0 -> [{x' = y, y' = x}@invariant(x^2 + y^2 = 1)]x <= 1", "", INVALID),
+    # --- a path that is contradictory only because Z3 divides by zero ------------
+    # with y = 0, Z3's 1/y and 1/(y*y) are the same value, so the test is
+    # "false"; in dL it is undefined, and proves nothing
+    ("a test contradictory only through division by zero", "Real x; Real y;",
+     "y = 0 & x = 0 -> [?1/y > 1/(y*y); {x' = 1}@invariant(x >= 0, x >= 1)]x >= 5", "",
+     INVALID),
+    ("a division by zero in a test", "Real x; Real y;", "y = 0 -> [?(y*y)/y = 1;]false", "",
+     INVALID),
+    # --- loops keep what they do not change -------------------------------------
+    ("a loop keeps facts about variables it does not change", "Real x; Real y;",
+     "x = 0 & y = 0 -> [{x := *; ?x > y;}*@invariant(x >= y)]x >= 0", "", VALID),
+    ("a loop forgets facts about variables it changes", "Real x; Real y;",
+     "x = 0 & y = 0 -> [{y := x; x := *; ?x > y;}*@invariant(x >= y)]x >= 0", "", INVALID),
     # --- choices ----------------------------------------------------------------
     ("a choice with one unsafe branch", "Real x;",
      "x = 0 -> [x := 1; ++ x := -1;]x = 1", "", INVALID),
