@@ -15,7 +15,9 @@ proof used::
 
 Each block is the very query the back end decided (``export.obligation_query``):
 hypotheses, the negated goal and the non-zero side conditions of every
-divisor; ``unsat`` means the obligation is valid. A re-check is correct when
+divisor; ``unsat`` means the obligation is valid. An obligation that the
+checker settled by showing its branch infeasible gets that query instead:
+its path condition alone (the goal ``false``), which must be contradictory. A re-check is correct when
 every ``(check-sat)`` answers ``unsat`` (``z3 FILE``; ``cvc5 --incremental
 FILE``; ``yices-smt2 --incremental FILE`` for QF_NRA). Z3 itself reports an
 error when an answer contradicts the ``:status`` annotation. Entries that are
@@ -33,10 +35,16 @@ import os
 import tempfile
 from typing import List, Tuple
 
+from dataclasses import replace
+
 from . import __version__
 from .backends import smtlib
 from .export import obligation_query
+from .frontend import ir
 from .verdict import EntryResult, Verdict
+
+
+INFEASIBLE = "infeasible branch"   # the reason the checker gives such obligations
 
 
 class CertificateError(Exception):
@@ -82,12 +90,22 @@ def certificate_text(results: List[EntryResult]) -> Tuple[str, int]:
                 # else is a bug upstream, and a certificate must not hide it
                 raise CertificateError(f"internal error (please report): {ob.id} of "
                                        f"\"{r.entry}\" is {o.status} in a proved entry")
-            query, logic = obligation_query(writer, ob)
+            if o.reason.startswith(INFEASIBLE) and ob.path is not None:
+                # proved by showing its branch infeasible (checker
+                # ._infeasible_branches): certify that, the path condition
+                # (the first ob.path hypotheses) being contradictory. The
+                # whole obligation need not be unsat: its goal may divide by
+                # something only the infeasible branch would make non-zero.
+                query, logic = obligation_query(
+                    writer, replace(ob, hypotheses=ob.hypotheses[:ob.path], goal=ir.FalseF()))
+                how = (f"; solved by {o.solver or 'unknown solver'}: an infeasible branch; "
+                       f"this block holds its path condition only (the first {ob.path} "
+                       f"hypotheses), which must be contradictory")
+            else:
+                query, logic = obligation_query(writer, ob)
+                how = f"; solved by {o.solver or 'unknown solver'} in {o.seconds:.4f} s"
             logics.add(logic)
             count += 1
-            how = f"; solved by {o.solver or 'unknown solver'} in {o.seconds:.4f} s"
-            if o.reason:
-                how += f" ({_comment(o.reason)})"
             blocks += [
                 f"; obligation {ob.id} of \"{_comment(r.entry)}\" ({_comment(r.file)}): "
                 f"rule {_comment(ob.rule)}, branch {_comment(ob.branch)}",

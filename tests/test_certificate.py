@@ -30,6 +30,10 @@ ArchiveEntry "division"
 ProgramVariables Real x; Real y; End.
 Problem x > 0 -> [y := 1/x;]y*x = 1 End.
 End.
+ArchiveEntry "infeasible branch, a goal dividing by y"
+ProgramVariables Real x; Real y; Real z; End.
+Problem x > 0 & z = 0 -> [?1/x < 0; {z' = 1}@invariant(z >= 0)]z/y >= 0 End.
+End.
 ArchiveEntry "not proved"
 ProgramVariables Real x; End.
 Problem x >= 0 -> [x := x - 1;]x >= 0 End.
@@ -69,7 +73,7 @@ def test_certificate_rechecks_every_proof_and_json_records_it(tmp_path):
     assert code == 1, out + err                  # "not proved" is refuted
     doc = json.loads(out)
     proved = [r for r in doc["results"] if r["verdict"] == "proved"]
-    assert len(proved) == 4
+    assert len(proved) == 5
     used = []
     for r in proved:
         assert r["timeout"] == 7 and r["seed"] == 0
@@ -89,6 +93,12 @@ def test_certificate_rechecks_every_proof_and_json_records_it(tmp_path):
         assert comments[1].startswith("; solved by z3 ")
         assert recheck(body) == z3.unsat, (entry, oid)
     assert '"not proved"' in text and "refuted, nothing to certify" in text
+    # an obligation proved by an infeasible branch is certified by that
+    # branch's path condition: the whole obligation is not unsat (z/y with
+    # y = 0), and the certificate must not claim it is
+    inf = [(c, b) for c, b in bs if '"infeasible branch, a goal dividing by y"' in c[0]]
+    assert len(inf) == 3 and all("an infeasible branch" in c[1] for c, _ in inf)
+    assert all("$y" not in b for _, b in inf)
     # the division's side condition is part of its query
     div = [b for c, b in bs if '"division"' in c[0]]
     assert div and "(= $x 0.0)" in div[0]
