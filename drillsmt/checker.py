@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 import time
 import warnings
@@ -68,27 +69,59 @@ def check_file(path: str, timeout: float = DEFAULT_TIMEOUT, explain: bool = Fals
     t0 = time.perf_counter()
     try:
         text = read_text(path)
-        archive = parse_archive(text, path)
     except DrillsmtError as e:
         return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
-    except Exception as e:  # a bug in the front end: this file fails, the others run
-        return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0,
-                            f"{path}: internal error (please report): {type(e).__name__}: {e}")]
-    return [check_entry(path, text, archive, e, timeout, explain, search)
-            for e in archive.entries]
+    return check_text(text, path, timeout, explain, search)
+
+
+# The reader, the rules and the SMT-LIB writer recurse over the IR, and
+# chains such as a 1000-conjunct assumption or 1000 statements in sequence
+# nest that deep: Python's default limit (1000) is too small for them.
+# Tested up to 20000 levels without exhausting the C stack.
+RECURSION_LIMIT = 20_000
+
+
+@contextlib.contextmanager
+def _deep_inputs():
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, RECURSION_LIMIT))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
+def _too_deep(file: str, t0: float, entry: str = "") -> EntryResult:
+    what = f'entry "{entry}"' if entry else "the archive"
+    return EntryResult(file, entry, Verdict.ERROR, time.perf_counter() - t0,
+                       f"{file}: {what} is nested too deeply for drillsmt (more than about "
+                       f"{RECURSION_LIMIT} levels of nested formulas, programs or terms; each "
+                       f"'&', '|', ';' and parenthesis adds one): split it, e.g. into "
+                       f"Definitions")
 
 
 def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEOUT,
                explain: bool = False, search: float = SEARCH_SECONDS):
-    try:
-        archive = parse_archive(text, file)
-    except DrillsmtError as e:
-        return [EntryResult(file, "", Verdict.ERROR, 0.0, str(e))]
-    except Exception as e:  # a bug in the front end, reported as such
-        return [EntryResult(file, "", Verdict.ERROR, 0.0,
-                            f"{file}: internal error (please report): {type(e).__name__}: {e}")]
-    return [check_entry(file, text, archive, e, timeout, explain, search)
-            for e in archive.entries]
+    t0 = time.perf_counter()
+    with _deep_inputs():
+        try:
+            archive = parse_archive(text, file)
+        except DrillsmtError as e:
+            return [EntryResult(file, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
+        except RecursionError:
+            return [_too_deep(file, t0)]
+        except Exception as e:  # a bug in the front end: this file fails, the others run
+            return [EntryResult(file, "", Verdict.ERROR, time.perf_counter() - t0,
+                                f"{file}: internal error (please report): "
+                                f"{type(e).__name__}: {e}")]
+        out = []
+        for e in archive.entries:
+            t1 = time.perf_counter()
+            try:
+                out.append(check_entry(file, text, archive, e, timeout, explain, search))
+            except RecursionError:
+                out.append(_too_deep(file, t1, e.name))
+        return out
 
 
 def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
@@ -102,6 +135,8 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
                            f"unsupported: {e.construct}")
     except DrillsmtError as e:
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0, str(e))
+    except RecursionError:
+        raise                # too deep: check_text says so
     except Exception as e:  # a bug in drillsmt: say so, never "proved"
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")
@@ -110,6 +145,8 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
     except Unsupported as e:
         return EntryResult(file, entry.name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
                            f"unsupported: {e.construct}")
+    except RecursionError:
+        raise                # too deep: check_text says so
     except Exception as e:  # a bug in drillsmt: say so, never "proved"
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")

@@ -99,6 +99,9 @@ def main(argv=None) -> int:
     simulation.add_parser(sub)
     fuzzing.add_parser(sub)
     args = ap.parse_args(argv)
+    # deep inputs (thousands of conjuncts or statements) recurse deeply in
+    # the checker and in the writers of reports and certificates
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), checker.RECURSION_LIMIT))
     if args.command == "fuzz":
         return fuzzing.main(args)
     if args.command == "mutate":
@@ -158,11 +161,19 @@ def main(argv=None) -> int:
         except report.ReportError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
             return EXIT_ERROR
+        except RecursionError:
+            print(f"drillsmt: error: a model is nested too deeply to write its report",
+                  file=sys.stderr)
+            return EXIT_ERROR
     if args.certificate is not None:
         try:
             certified = certificate.write_certificate(results, args.certificate)
         except certificate.CertificateError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
+        except RecursionError:
+            print(f"drillsmt: error: a model is nested too deeply to write its certificate",
+                  file=sys.stderr)
             return EXIT_ERROR
         if not args.json:
             print(f"certificate: {args.certificate} ({certified} obligations)")

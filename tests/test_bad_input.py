@@ -98,3 +98,31 @@ def test_one_run_over_good_and_bad_files(tmp_path):
                         str(good), str(refuted)], cwd=ROOT, capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 1 and "verdict: PROVED" in p.stdout and "REFUTED" in p.stdout
+
+
+# ------------------------------------------------------------- deep input
+def _deep(n_conj: int, n_seq: int, post: int) -> str:
+    pre = " & ".join(f"x >= {-k}" for k in range(n_conj))
+    prog = " ".join("x := x + 1;" for _ in range(n_seq))
+    return (f'ArchiveEntry "deep"\nProgramVariables Real x; End.\n'
+            f"Problem {pre} -> [{prog}]x >= {post} End.\nEnd.\n")
+
+
+def test_long_chains_are_checked_not_rejected():
+    # 2000 conjuncts and 2000 statements nest 2000 levels deep: more than
+    # Python's default recursion limit, well within drillsmt's
+    from drillsmt.checker import check_text
+    [r] = check_text(_deep(2000, 2000, 2000), "deep.kyx", search=0)
+    assert str(r.verdict) == "proved", r.message
+    [r] = check_text(_deep(2000, 2000, 2001), "deep.kyx", search=0)
+    assert str(r.verdict) == "refuted", r.message
+
+
+def test_nesting_beyond_the_limit_is_an_error_not_a_crash(tmp_path, capsys):
+    f = tmp_path / "parens.kyx"
+    f.write_text('ArchiveEntry "p"\nProgramVariables Real x; End.\nProblem '
+                 + "(" * 30000 + "x" + ")" * 30000 + " >= 0 End.\nEnd.\n")
+    code, out, err = run_cli(capsys, "check", str(f), str(ENCODINGS / "1-basic-motion.kyx"))
+    assert code == 2 and "Traceback" not in out + err
+    assert f"{f}: the archive is nested too deeply for drillsmt" in out
+    assert "verdict: PROVED" in out            # the next file is still checked
