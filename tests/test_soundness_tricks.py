@@ -183,6 +183,14 @@ CASES = [
     ("division not justified: x may be zero", "Real x;", "x >= 0 -> [x := 1/x;]x > 0", "",
      INVALID),
     ("a negative power divides too", "Real x;", "x >= 0 -> x^-1 * x = 1", "", INVALID),
+    # a computed negative exponent divides like a literal one: the ODE's
+    # right-hand side is undefined at y = 0, as with y^-1 and 1/y
+    ("a computed negative exponent in an ODE divides", "Real x; Real y;",
+     "y = 0 & x = 0 -> [{x' = y^(0-1) & x = 0}]x = 0", "", {"unproved"}),
+    ("the same with a literal exponent", "Real x; Real y;",
+     "y = 0 & x = 0 -> [{x' = y^-1 & x = 0}]x = 0", "", {"unproved"}),
+    ("a computed exponent is folded exactly in an ODE", "Real x;",
+     "x = 0 -> [{x' = 2^2^0}]x >= 0", "", VALID),
     # --- interpreted and uninterpreted functions --------------------------------
     ("abs is interpreted", "Real x;", "true -> abs(x) >= 0", "", VALID),
     ("abs can be zero", "Real x;", "true -> abs(x) > 0", "", INVALID),

@@ -180,41 +180,11 @@ class _One:
 def _int_exponent(t: ir.Term):
     """The exponent as an int if it is a closed integer-valued term (``2``,
     ``-1``, ``3^2`` from the right-nested ``2^3^2``), else None."""
-    v = _closed_value(t)
-    if v is None or v.denominator != 1 or abs(v) > MAX_EXPONENT:
+    from ..frontend.walk import constant_value
+    v = constant_value(t)
+    if v is None or v.denominator != 1:
         return None
     return int(v)
-
-
-MAX_EXPONENT = 10_000     # x^n is written as a product of n factors
-
-
-def _closed_value(t: ir.Term):
-    """The exact value of a term built from numbers alone, or None."""
-    if isinstance(t, ir.Number):
-        return t.value
-    if isinstance(t, ir.Neg):
-        v = _closed_value(t.arg)
-        return None if v is None else -v
-    if isinstance(t, ir.BinOp):
-        a, b = _closed_value(t.left), _closed_value(t.right)
-        if a is None or b is None:
-            return None
-        if t.op == "+":
-            return a + b
-        if t.op == "-":
-            return a - b
-        if t.op == "*":
-            return a * b
-        if t.op == "/":
-            return None if b == 0 else a / b
-        if t.op == "^":
-            if b.denominator != 1 or abs(b) > MAX_EXPONENT or (a == 0 and b < 0):
-                return None
-            if abs(a.numerator) > 1 and abs(b) * a.numerator.bit_length() > 100_000:
-                return None         # too large to be an exponent anyway
-            return a ** int(b)
-    return None
 
 
 def declarations(texts) -> str:

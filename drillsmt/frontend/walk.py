@@ -250,3 +250,39 @@ def conjuncts(f: ir.Formula) -> list:
     if isinstance(f, ir.And):
         return conjuncts(f.left) + conjuncts(f.right)
     return [f]
+
+
+MAX_EXPONENT = 10_000     # x^n is written out as a product of n factors
+
+
+def constant_value(t: ir.Term):
+    """The exact value of a term built from numbers alone (``3^2``, ``1-2``),
+    or None. Powers with exponents beyond ``MAX_EXPONENT`` count as not
+    constant. The exponent of a power is folded by this one function
+    everywhere (SMT-LIB writer, divisors, Lie derivatives), so that they
+    agree on what ``x^(1-2)`` divides by."""
+    from fractions import Fraction
+    if isinstance(t, ir.Number):
+        return t.value
+    if isinstance(t, ir.Neg):
+        v = constant_value(t.arg)
+        return None if v is None else -v
+    if isinstance(t, ir.BinOp):
+        a, b = constant_value(t.left), constant_value(t.right)
+        if a is None or b is None:
+            return None
+        if t.op == "+":
+            return a + b
+        if t.op == "-":
+            return a - b
+        if t.op == "*":
+            return a * b
+        if t.op == "/":
+            return None if b == 0 else a / b
+        if t.op == "^":
+            if b.denominator != 1 or abs(b) > MAX_EXPONENT or (a == 0 and b < 0):
+                return None
+            if abs(b) * max(a.numerator.bit_length(), a.denominator.bit_length()) > 100_000:
+                return None         # far too large to be an exponent
+            return Fraction(a) ** int(b)
+    return None

@@ -14,7 +14,7 @@ from typing import Dict
 import sympy
 
 from ..frontend import ir
-from ..frontend.walk import conj, nodes
+from ..frontend.walk import conj, constant_value, nodes
 
 
 class NotDifferentiable(Exception):
@@ -35,11 +35,10 @@ def to_sympy(t: ir.Term, evolving: frozenset = frozenset()):
         if t.op == "/":
             return a / b
         if t.op == "^":
-            if not (isinstance(t.right, ir.Number) and t.right.value.denominator == 1) \
-                    and not (isinstance(t.right, ir.Neg) and isinstance(t.right.arg, ir.Number)
-                             and t.right.arg.value.denominator == 1):
+            n = constant_value(t.right)
+            if n is None or n.denominator != 1:
                 raise NotDifferentiable("a power with a non-integer exponent")
-            return a ** b
+            return a ** int(n)
     if isinstance(t, ir.FuncApp):
         from ..frontend.walk import term_symbols
         if any(term_symbols(a) & evolving for a in t.args):
@@ -185,9 +184,11 @@ def divisors(node) -> list:
             d = None
             if n.op == "/":
                 d = n.right
-            elif n.op == "^" and (isinstance(n.right, ir.Neg) or
-                                  isinstance(n.right, ir.Number) and n.right.value < 0):
-                d = n.left
+            elif n.op == "^":
+                # a negative exponent divides, also a computed one (x^(1-2))
+                e = constant_value(n.right)
+                if isinstance(n.right, ir.Neg) or (e is not None and e < 0):
+                    d = n.left
             if d is not None and not (isinstance(d, ir.Number) and d.value != 0) \
                     and d not in out:
                 out.append(d)
