@@ -24,7 +24,7 @@ encodings/parameters.toml (``drillsmt.simulation``).
 
 Exit codes of ``check``: 0 every entry proved; 1 some entry refuted or
 unproved; 2 usage error, a file that could not be read, or a report folder
-that cannot be written (``--report``); 3 otherwise (unknown or
+or certificate file that cannot be written (``--report``, ``--certificate``); 3 otherwise (unknown or
 unsupported, none refuted); 130 interrupted. ``export``: 0 written, 2 an
 input could not be read or the folder cannot be written. ``mutate``: 0 the run completed
 (surviving mutants are findings, not errors), 1 the original model is not
