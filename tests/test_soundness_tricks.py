@@ -55,6 +55,23 @@ CASES = [
      "x_1 = 5 & x = 0 -> [x := *;]x = x_1", "", INVALID),
     ("a user variable named like an ODE duration", "Real x; Real t_1;",
      "x = 0 & t_1 = 0 -> [{x' = 1}]x <= t_1", "", INVALID),
+    # definitions are expanded where they are used, after the assignments
+    ("a predicate read after an assignment", "Real x;", "true -> [x := -1;]safe(x)",
+     "Bool safe(Real a) <-> a >= 0;", INVALID),
+    ("an uninterpreted predicate of a changed variable", "Real x;",
+     "p(x) -> [x := x + 1;]p(x)", "Bool p(Real a);", INVALID),
+    ("an uninterpreted function, shifted argument", "Real x;",
+     "f(x) > 0 -> [x := x + 1;]f(x - 1) > 0", "Real f(Real a);", VALID),
+    ("a defined function in an ODE", "Real x;", "x = 1 -> [{x' = f(x)}]x <= 1",
+     "Real f(Real a) = a*a;", INVALID),
+    ("a defined constant in an ODE", "Real x;", "x = 0 -> [{x' = c}]x >= 0", "Real c = -1;",
+     INVALID),
+    ("an HP definition with an unsafe branch", "Real x;", "x = 0 -> [ctrl;]x >= 0",
+     "HP ctrl ::= {x := 1; ++ x := -1;};", INVALID),
+    ("if-else takes the branch its condition selects", "Real x;",
+     "x = 0 -> [if (x >= 0) {x := -1;} else {x := 1;}]x = 1", "", INVALID),
+    ("if without else keeps the state", "Real x;", "x = 0 -> [if (x > 0) {x := -1;}]x = 0", "",
+     VALID),
     # --- nondeterministic assignment --------------------------------------
     # the test is on the new x; y keeps the old x = 0
     ("x := * then a test on the old value", "Real x; Real y;",
