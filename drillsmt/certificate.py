@@ -6,22 +6,23 @@ for each entry whose verdict is ``proved``, one block per obligation the
 proof used::
 
     ; obligation O3 of "entry" (file.kyx): rule dI, branch ...
-    ; solved by z3 5.4.1 in 0.0012 s (seed 0, timeout 10 s)
-    (push 1)
+    ; solved by z3 5.4.1 in 0.0012 s
+    (reset)
+    (set-logic QF_NRA)
     (declare-const ...) (assert ...)
     (set-info :status unsat)
     (check-sat)
-    (pop 1)
 
 Each block is the very query the back end decided (``export.obligation_query``):
 hypotheses, the negated goal and the non-zero side conditions of every
 divisor; ``unsat`` means the obligation is valid. An obligation that the
 checker settled by showing its branch infeasible gets that query instead:
-its path condition alone (the goal ``false``), which must be contradictory. A re-check is correct when
-every ``(check-sat)`` answers ``unsat`` (``z3 FILE``; ``cvc5 --incremental
-FILE``; ``yices-smt2 --incremental FILE`` for QF_NRA). Z3 itself reports an
-error when an answer contradicts the ``:status`` annotation. Entries that are
-not proved get a comment line only: there is no proof to certify.
+its path condition alone (the goal ``false``), which must be contradictory.
+A re-check is correct when every ``(check-sat)`` answers ``unsat`` (``z3
+FILE``, ``cvc5 FILE``; ``yices-smt2 FILE`` where every block is QF_NRA). Z3
+itself reports an error when an answer contradicts the ``:status``
+annotation. Entries that are not proved get a comment line only: there is
+no proof to certify.
 
 Only the obligations of the proof are certified, not the step from them to
 the Problem (that is drillsmt's rules, ../shared/notes/dl-rules.md). The file
@@ -71,7 +72,6 @@ def certificate_text(results: List[EntryResult]) -> Tuple[str, int]:
     """The script and the number of obligations in it."""
     proved = [r for r in results if r.verdict == Verdict.PROVED]
     blocks: List[str] = []
-    logics = set()
     count = 0
     for r in results:
         if r.verdict != Verdict.PROVED:
@@ -104,26 +104,26 @@ def certificate_text(results: List[EntryResult]) -> Tuple[str, int]:
             else:
                 query, logic = obligation_query(writer, ob)
                 how = f"; solved by {o.solver or 'unknown solver'} in {o.seconds:.4f} s"
-            logics.add(logic)
             count += 1
             blocks += [
                 f"; obligation {ob.id} of \"{_comment(r.entry)}\" ({_comment(r.file)}): "
                 f"rule {_comment(ob.rule)}, branch {_comment(ob.branch)}",
                 how,
-                "(push 1)",
+                # (reset) rather than push/pop: each block gets its own
+                # logic (solvers pick their procedure by it: Z3 runs nlsat
+                # for QF_NRA, not its general solver), and solvers without
+                # incremental mode read the file as it is
+                "(reset)",
+                f"(set-logic {logic})",
                 query,
                 "(set-info :status unsat)",
                 "(check-sat)",
-                "(pop 1)",
             ]
-    logic = "ALL" if "ALL" in logics else "QF_UFNRA" if "QF_UFNRA" in logics else "QF_NRA"
     head = [
         f"; drillsmt {__version__} proof certificate: {count} obligations of "
         f"{len(proved)} proved entr{'y' if len(proved) == 1 else 'ies'}",
         "; every check-sat below must answer unsat (its obligation is valid)",
-        "; re-check: z3 FILE | cvc5 --incremental FILE | yices-smt2 --incremental FILE",
-        "(set-option :print-success false)",
-        f"(set-logic {logic})",
+        "; re-check: z3 FILE | cvc5 FILE | yices-smt2 FILE (QF_NRA blocks only)",
     ]
     return "\n".join(head + blocks + ["(exit)", ""]), count
 

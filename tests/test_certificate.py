@@ -2,7 +2,7 @@
 the JSON: every proved verdict can be re-checked by a solver without
 drillsmt, and a weakened obligation does not pass that re-check.
 
-The re-check here splits the script into its push/pop blocks itself and
+The re-check here splits the script into its (reset) blocks itself and
 gives each to Z3's SMT-LIB parser (``Solver.from_string``): it shares no
 code with drillsmt's back end."""
 
@@ -48,9 +48,9 @@ def run(*args):
 
 
 def blocks(text: str):
-    """(comment lines, body) per push/pop block of a certificate."""
+    """(comment lines, body) per (reset) block of a certificate."""
     out, comments = [], []
-    for m in re.finditer(r"((?:^;[^\n]*\n)*)\(push 1\)\n(.*?)\n\(pop 1\)", text, re.S | re.M):
+    for m in re.finditer(r"((?:^;[^\n]*\n)*)\(reset\)\n(.*?\(check-sat\))", text, re.S | re.M):
         comments = [ln for ln in m.group(1).splitlines() if ln.startswith("; obligation")
                     or ln.startswith("; solved")]
         out.append((comments, m.group(2)))
@@ -84,6 +84,7 @@ def test_certificate_rechecks_every_proof_and_json_records_it(tmp_path):
                 used.append((r["entry"], o["id"], o["rule"], o["branch"]))
     text = cert.read_text()
     assert text.startswith("; drillsmt") and "(set-logic ALL)" in text   # a quantifier
+    assert "(set-logic QF_NRA)" in text          # and per block: the plain ones
     bs = blocks(text)
     assert len(bs) == len(used) == text.count("(check-sat)")
     for (entry, oid, rule, branch), (comments, body) in zip(used, bs):
