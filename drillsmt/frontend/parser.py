@@ -40,6 +40,7 @@ class Parser:
         # term-or-formula backtracking at '(' is exponential in the nesting.
         self._memo: dict = {}
         self._bool_params: list = []    # (function, parameter) declared Bool: unsupported
+        self._closers: list = []        # the brackets around the program being read
 
     # ---------------------------------------------------------- helpers
     @property
@@ -59,6 +60,23 @@ class Parser:
         elif self.i == self._far[0]:
             self._far[1].add(expected)
         raise _Fail()
+
+    def note(self, expected: str):
+        """Record that ``expected`` could stand here, without failing: a
+        failure at this very token then lists it among the alternatives."""
+        if self.i > self._far[0]:
+            self._far = (self.i, {expected}, self.tok)
+        elif self.i == self._far[0]:
+            self._far[1].add(expected)
+
+    def enclosed_program(self, closer: str) -> ir.Program:
+        """A program inside brackets closed by ``closer`` (not consumed):
+        where the program cannot go on, the closer is named as expected."""
+        self._closers.append(repr(closer))
+        try:
+            return self.program()
+        finally:
+            self._closers.pop()
 
     def is_(self, text: str) -> bool:
         t = self.tok
@@ -259,7 +277,7 @@ class Parser:
             body = None
             if self.accept("::="):
                 self.expect("{")
-                body = self.program() if not self.is_("}") else ir.Test(ir.TrueF())
+                body = self.enclosed_program("}") if not self.is_("}") else ir.Test(ir.TrueF())
                 self.expect("}")
             self.expect(";")
             return [ir.ProgramDecl(nt.text, body, self.pos(nt))]
@@ -364,11 +382,11 @@ class Parser:
             node = ir.Forall if t.text == "\\forall" else ir.Exists
             return node(tuple(names), self.unary(), p)
         if self.accept("["):
-            prog = self.program()
+            prog = self.enclosed_program("]")
             self.expect("]")
             return ir.Box(prog, self.unary(), p)
         if self.accept("<"):
-            prog = self.program()
+            prog = self.enclosed_program(">")
             self.expect(">")
             return ir.Diamond(prog, self.unary(), p)
         return self.atomic_formula()
@@ -486,6 +504,8 @@ class Parser:
         parts = [self.atomic_program()]
         while not (self.tok.kind == "eof" or self.tok.text in ("++", "}", "]", ">")
                    and self.tok.kind == "symbol"):
+            if self._closers:
+                self.note(self._closers[-1])
             parts.append(self.atomic_program())
         prog = parts[-1]
         for q in reversed(parts[:-1]):
@@ -517,14 +537,14 @@ class Parser:
             cond = self.formula()
             self.expect(")")
             self.expect("{")
-            then = self.program()
+            then = self.enclosed_program("}")
             self.expect("}")
             other: ir.Program = ir.Test(ir.TrueF(p), p)
             has_else = False
             if self.tok.kind == "ident" and self.tok.text == "else":
                 self.i += 1
                 self.expect("{")
-                other = self.program()
+                other = self.enclosed_program("}")
                 self.expect("}")
                 has_else = True
             self.accept(";")
@@ -538,7 +558,7 @@ class Parser:
                 if self.accept("*"):            # {x' = f}* : a loop of an ODE
                     prog = ir.Loop(prog, self.annotations(), p)
             else:
-                body = self.program()
+                body = self.enclosed_program("}")
                 self.expect("}")
                 if self.accept("*"):
                     prog = ir.Loop(body, self.annotations(), p)
