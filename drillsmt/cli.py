@@ -1,6 +1,7 @@
 """Command line.
 
     python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--report DIR]
+                                           [--certificate FILE]
     python -m drillsmt export PATH... --smt2 DIR
     python -m drillsmt mutate FILE [--timeout S] [--json]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
@@ -11,7 +12,9 @@
 entry that is not proved, a Markdown report DIR/<file-stem>--<entry>.md
 with PNG plots of the replayed run next to it, and DIR/index.md listing
 all entries; with it, replays may integrate flows numerically for a better
-classification (that never changes a verdict). ``export`` writes every
+classification (that never changes a verdict). ``--certificate FILE`` writes
+the obligations of every proved entry as one SMT-LIB script for any solver
+to re-check (``drillsmt.certificate``). ``export`` writes every
 obligation as a standalone SMT-LIB 2 file. ``mutate`` checks mutants of a
 model's controller and lists those still proved (``drillsmt.mutate``).
 ``fuzz`` searches for runs that violate the postcondition or the loop
@@ -21,7 +24,7 @@ encodings/parameters.toml (``drillsmt.simulation``).
 
 Exit codes of ``check``: 0 every entry proved; 1 some entry refuted or
 unproved; 2 usage error, a file that could not be read, or a report folder
-that cannot be written (``--report``); 3 otherwise (unknown or
+or certificate file that cannot be written (``--report``, ``--certificate``); 3 otherwise (unknown or
 unsupported, none refuted); 130 interrupted. ``export``: 0 written, 2 an
 input could not be read or the folder cannot be written. ``mutate``: 0 the run completed
 (surviving mutants are findings, not errors), 1 the original model is not
@@ -40,7 +43,7 @@ import os
 import sys
 import time
 
-from . import checker, fuzzing, mutate, report, simulation
+from . import certificate, checker, fuzzing, mutate, report, simulation
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -83,6 +86,9 @@ def main(argv=None) -> int:
     c.add_argument("--search", type=float, default=checker.SEARCH_SECONDS, metavar="SECONDS",
                    help="cap on the falsification search per entry that is not proved "
                         f"(default {checker.SEARCH_SECONDS:g}; 0: no search)")
+    c.add_argument("--certificate", metavar="FILE",
+                   help="write the obligations of every proved entry as one SMT-LIB script "
+                        "(one push/pop block per obligation, each expected unsat)")
     c.add_argument("--report", metavar="DIR",
                    help="write a Markdown report with plots for each entry not proved, "
                         "and DIR/index.md")
@@ -93,6 +99,9 @@ def main(argv=None) -> int:
     simulation.add_parser(sub)
     fuzzing.add_parser(sub)
     args = ap.parse_args(argv)
+    # deep inputs (thousands of conjuncts or statements) recurse deeply in
+    # the checker and in the writers of reports and certificates
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), checker.RECURSION_LIMIT))
     if args.command == "fuzz":
         return fuzzing.main(args)
     if args.command == "mutate":
@@ -117,6 +126,12 @@ def main(argv=None) -> int:
         try:
             report.prepare_dir(args.report)
         except report.ReportError as e:
+            print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
+    if args.certificate is not None:
+        try:
+            certificate.prepare(args.certificate)
+        except certificate.CertificateError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
             return EXIT_ERROR
     explain = args.report is not None
@@ -146,6 +161,22 @@ def main(argv=None) -> int:
         except report.ReportError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
             return EXIT_ERROR
+        except RecursionError:
+            print(f"drillsmt: error: a model is nested too deeply to write its report",
+                  file=sys.stderr)
+            return EXIT_ERROR
+    if args.certificate is not None:
+        try:
+            certified = certificate.write_certificate(results, args.certificate)
+        except certificate.CertificateError as e:
+            print(f"drillsmt: error: {e}", file=sys.stderr)
+            return EXIT_ERROR
+        except RecursionError:
+            print(f"drillsmt: error: a model is nested too deeply to write its certificate",
+                  file=sys.stderr)
+            return EXIT_ERROR
+        if not args.json:
+            print(f"certificate: {args.certificate} ({certified} obligations)")
     if args.json:
         print(report.results_json(results))
     else:

@@ -49,6 +49,8 @@ def entry_json(r: EntryResult) -> dict:
         "seconds": round(r.seconds, 6),
         "message": r.message,
         "notes": list(r.notes),
+        "timeout": r.timeout,
+        "seed": r.seed,
         "obligations": [
             {
                 "id": o.obligation.id,
@@ -145,6 +147,8 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
                                           for i, c in enumerate(row)))
         total = sum(o.seconds for o in r.obligations)
         lines.append(f"   {len(r.obligations)} obligations, solver time {total:.3f} s")
+        if r.verdict == Verdict.PROVED:
+            lines.append(f"   proved: {_proof_record(r)}")
     for n in r.notes:
         lines.append(f"   note: {n}")
     if r.sanity is not None:
@@ -556,6 +560,15 @@ def _run_lines(r: EntryResult, ob, plots, plot_error) -> List[str]:
     return L
 
 
+def _proof_record(r: EntryResult) -> str:
+    """How a proved entry was proved: obligations, solvers, seed, timeout."""
+    used = [o for o in r.obligations if o.used]
+    solvers = sorted({o.solver for o in used if o.solver})
+    limit = f"{r.timeout:g} s" if r.timeout is not None else "not recorded"
+    return (f"{len(used)} obligations by {', '.join(solvers) or 'no solver'}, seed {r.seed}, "
+            f"timeout {limit} per obligation")
+
+
 def index_markdown(results: Sequence[EntryResult], names: Sequence[str]) -> str:
     counts: Dict[str, int] = {}
     for r in results:
@@ -571,7 +584,8 @@ def index_markdown(results: Sequence[EntryResult], names: Sequence[str]) -> str:
     flagged = []
     for r, base in zip(results, names):
         cls = explain.classification(r)
-        link = f"[report]({base}.md)" if r.verdict != Verdict.PROVED else "proved: no report"
+        link = f"[report]({base}.md)" if r.verdict != Verdict.PROVED else \
+            f"proved: no report; {_proof_record(r)}"
         sane = "-" if r.sanity is None else _md_cell(sanity_summary(r.sanity))
         L.append(f"| `{_md_cell(r.file)}` | {_md_cell(r.entry or '')} | `{r.verdict}` | "
                  f"{cls} | {sane} | {link} |")

@@ -115,3 +115,7 @@ class EntryResult:
     counterexample: Optional[Counterexample] = None
     notes: Tuple[str, ...] = ()
     sanity: Optional[Sanity] = None   # computed for proved entries only
+    # how the obligations were solved: seconds per obligation and the
+    # solver's random seed (None: nothing was solved, e.g. a parse error)
+    timeout: Optional[float] = None
+    seed: Optional[int] = None

@@ -178,11 +178,13 @@ class _One:
 
 
 def _int_exponent(t: ir.Term):
-    if isinstance(t, ir.Number) and t.value.denominator == 1:
-        return int(t.value)
-    if isinstance(t, ir.Neg) and isinstance(t.arg, ir.Number) and t.arg.value.denominator == 1:
-        return -int(t.arg.value)
-    return None
+    """The exponent as an int if it is a closed integer-valued term (``2``,
+    ``-1``, ``3^2`` from the right-nested ``2^3^2``), else None."""
+    from ..frontend.walk import constant_value
+    v = constant_value(t)
+    if v is None or v.denominator != 1:
+        return None
+    return int(v)
 
 
 def declarations(texts) -> str:

@@ -39,6 +39,8 @@ class Parser:
         # Packrat memo for terms and formulas by start token: without it the
         # term-or-formula backtracking at '(' is exponential in the nesting.
         self._memo: dict = {}
+        self._bool_params: list = []    # (function, parameter) declared Bool: unsupported
+        self._closers: list = []        # the brackets around the program being read
 
     # ---------------------------------------------------------- helpers
     @property
@@ -58,6 +60,23 @@ class Parser:
         elif self.i == self._far[0]:
             self._far[1].add(expected)
         raise _Fail()
+
+    def note(self, expected: str):
+        """Record that ``expected`` could stand here, without failing: a
+        failure at this very token then lists it among the alternatives."""
+        if self.i > self._far[0]:
+            self._far = (self.i, {expected}, self.tok)
+        elif self.i == self._far[0]:
+            self._far[1].add(expected)
+
+    def enclosed_program(self, closer: str) -> ir.Program:
+        """A program inside brackets closed by ``closer`` (not consumed):
+        where the program cannot go on, the closer is named as expected."""
+        self._closers.append(repr(closer))
+        try:
+            return self.program()
+        finally:
+            self._closers.pop()
 
     def is_(self, text: str) -> bool:
         t = self.tok
@@ -106,7 +125,40 @@ class Parser:
             found, expected = self.tok, {"input"}
         exp = " or ".join(sorted(expected)) if len(expected) <= 4 else \
             ", ".join(sorted(expected)[:4]) + ", ..."
-        return self.lexer.error(found.offset, exp, found.describe())
+        return self.lexer.error(found.offset, exp, found.describe(), self._hint(idx))
+
+    def _hint(self, idx: int) -> str:
+        hint = self._arrow_hint(idx)
+        if not hint and self._bool_params and "a term" in self._far[1] and 0 < idx < len(
+                self.toks) and self.toks[idx - 1].text in ("(", ","):
+            # a formula given as an argument of a function with a Bool parameter
+            line = self.toks[idx].line
+            before = {t.text for t in self.toks[:idx] if t.line == line}
+            for f, b in self._bool_params:
+                if f in before:
+                    hint = (f"'{f}' has the Bool-typed parameter '{b}': drillsmt reads only "
+                            f"Real parameters, so arguments must be terms")
+                    break
+        return hint
+
+    def _arrow_hint(self, idx: int) -> str:
+        """Explain a failure that follows ``x<-1``: KeYmaera X, and drillsmt
+        with it, reads ``<-`` as the reverse implication, so that text means
+        ``x <- 1`` and not ``x < -1``. Only a ``<-`` written directly before
+        a number or a name, on the line of the failure, gets the hint."""
+        toks = self.toks
+        line = toks[idx].line if 0 <= idx < len(toks) else None
+        for k in range(min(idx, len(toks) - 2), 0, -1):
+            t = toks[k]
+            if t.line != line:
+                break
+            nxt = toks[k + 1]
+            if (t.kind == "symbol" and t.text == "<-" and nxt.offset == t.offset + 2
+                    and nxt.kind in ("number", "ident")):
+                return (f"'<-' at {t.line}:{t.col} is the reverse implication (as in "
+                        f"KeYmaera X); for a comparison with a negative value write "
+                        f"'< -{nxt.text}'")
+        return ""
 
     def run(self, fn: Callable):
         try:
@@ -225,7 +277,7 @@ class Parser:
             body = None
             if self.accept("::="):
                 self.expect("{")
-                body = self.program() if not self.is_("}") else ir.Test(ir.TrueF())
+                body = self.enclosed_program("}") if not self.is_("}") else ir.Test(ir.TrueF())
                 self.expect("}")
             self.expect(";")
             return [ir.ProgramDecl(nt.text, body, self.pos(nt))]
@@ -242,6 +294,8 @@ class Parser:
                     self.i += 1
                     pn = self.ident("a parameter name")
                     ps.append(ir.Param(ps_sort.text, pn.text))
+                    if ps_sort.text == "Bool":
+                        self._bool_params.append((nt.text, pn.text))
                     if not self.accept(","):
                         break
                 self.expect(")")
@@ -328,11 +382,11 @@ class Parser:
             node = ir.Forall if t.text == "\\forall" else ir.Exists
             return node(tuple(names), self.unary(), p)
         if self.accept("["):
-            prog = self.program()
+            prog = self.enclosed_program("]")
             self.expect("]")
             return ir.Box(prog, self.unary(), p)
         if self.accept("<"):
-            prog = self.program()
+            prog = self.enclosed_program(">")
             self.expect(">")
             return ir.Diamond(prog, self.unary(), p)
         return self.atomic_formula()
@@ -450,6 +504,8 @@ class Parser:
         parts = [self.atomic_program()]
         while not (self.tok.kind == "eof" or self.tok.text in ("++", "}", "]", ">")
                    and self.tok.kind == "symbol"):
+            if self._closers:
+                self.note(self._closers[-1])
             parts.append(self.atomic_program())
         prog = parts[-1]
         for q in reversed(parts[:-1]):
@@ -481,14 +537,14 @@ class Parser:
             cond = self.formula()
             self.expect(")")
             self.expect("{")
-            then = self.program()
+            then = self.enclosed_program("}")
             self.expect("}")
             other: ir.Program = ir.Test(ir.TrueF(p), p)
             has_else = False
             if self.tok.kind == "ident" and self.tok.text == "else":
                 self.i += 1
                 self.expect("{")
-                other = self.program()
+                other = self.enclosed_program("}")
                 self.expect("}")
                 has_else = True
             self.accept(";")
@@ -502,7 +558,7 @@ class Parser:
                 if self.accept("*"):            # {x' = f}* : a loop of an ODE
                     prog = ir.Loop(prog, self.annotations(), p)
             else:
-                body = self.program()
+                body = self.enclosed_program("}")
                 self.expect("}")
                 if self.accept("*"):
                     prog = ir.Loop(body, self.annotations(), p)
