@@ -1,0 +1,658 @@
+"""Bounded model checking: real runs of a Problem that break its postcondition
+(or reach a goal), found by Z3 on an unrolling of the program.
+
+What it is for. ``A -> [prog] P``: the program is unrolled symbolically (one
+SSA version per assignment, a selector variable per choice, a duration per
+flow, loops unrolled) and Z3 is asked for a run that starts in ``A`` and
+ends in ``!P`` (or in a goal, for reachability witnesses). Depth ``j`` means
+exactly ``j`` iterations of the outermost loop (inner loops up to the
+maximum depth); depths 0, 1, ..., K are asked in turn, so the first run
+found is a shortest one. "At any point, also inside a flow" needs nothing
+more: an ODE may stop at any time, so a run whose last flow stops at the
+violating instant is a run.
+
+Flows. Each ODE is solved once with its inputs symbolic (``flows._triangular``):
+- polynomial closed forms are encoded exactly;
+- exponential ones (``exp(a*t)``, the angular models) get a fresh variable
+  ``E`` per exponential with sound polynomial bounds from Taylor's theorem
+  with the Lagrange remainder: for ``z <= 0``
+  ``P_{2m+1}(z) <= E <= P_{2m}(z)`` and ``E * P_{2m}(-z) <= 1``; for
+  ``z >= 0`` ``E >= P_{2m+1}(z)`` and ``E * (1 - z^(2m+2)/(2m+2)!) <= P_{2m+1}(z)``;
+  always ``E > 0``. ``m`` is raised when a candidate does not confirm
+  ("tightened on demand").
+Domain along the flow: the encoding requires the domain at the flow's start
+and end, and at every instant a refinement added for that flow instance
+(CEGAR). A candidate is then confirmed by the rigorous executor, which
+checks the domain on the whole interval ``[0, t]``: Z3 over rationals for
+polynomial flows, interval subdivision with mpmath for exponential ones
+(``replay._flow``). Where that check fails, the instant at which the float
+solution leaves the domain is added as a constraint on that flow instance,
+both as an absolute time (``t >= s -> Q(x(s))``) and relative to the
+duration (``Q(x(theta*t))``), and Z3 is asked again. Every added constraint
+is a necessary condition of a real run, so the encoding stays an
+over-approximation of the real runs.
+
+What it must never do: call anything "proved", or report a run that was not
+confirmed. A run is reported only after the rigorous re-execution from an
+initial state (exact rationals; intervals for exp) shows every test, the
+domain on every whole flow, the assumptions at the start and the violation
+(or the goal) at the end. Z3's answer only proposes candidates. "No
+counterexample up to depth K" is said only when Z3 answered unsat for every
+depth of the over-approximation (runs that divide by zero are outside it,
+and it relies on the closed forms' divisors being non-zero, which the
+result lists); otherwise the result is "inconclusive" from the first depth
+that was not settled.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+import sympy
+
+from ..backends import z3backend
+from ..errors import Unsupported
+from ..frontend import ir, printer
+from ..frontend.walk import conj, free_symbols, nodes, substitute
+from . import arith, replay
+from .arith import NotRigorous, NotSimulable, fformula, rformula
+from .flows import TIME, _triangular, closed_form, inputs_of
+from .simulate import Given, Simulator, _flatten, problem_parts
+
+DEFAULT_DEPTH = 5
+QUERY_TIMEOUT = 20.0       # seconds per Z3 query
+MAX_ROUNDS = 8             # refinements (domain instants, Taylor order) per depth
+TAYLOR_M = (1, 2, 4, 7)   # P_{2m}, P_{2m+1}: degrees 3, 5, 9, 15
+
+FOUND, NONE_UP_TO, INCONCLUSIVE = "found", "none", "inconclusive"
+
+
+@dataclass
+class Step:
+    """One flow of a confirmed run: when it started (global time), how long
+    it lasted, and the state at its end (exact values or intervals, as text)."""
+    iteration: int
+    start_time: Fraction
+    duration: Fraction
+    state: Tuple[Tuple[str, str], ...]
+
+
+@dataclass
+class BmcResult:
+    status: str                     # found | none | inconclusive
+    depth: int                      # found: the run's depth; none: K; inconclusive: first open depth
+    explanation: str
+    start: Tuple[Tuple[str, Fraction], ...] = ()
+    decisions: Tuple[tuple, ...] = ()
+    steps: Tuple[Step, ...] = ()
+    final: Tuple[Tuple[str, str], ...] = ()
+    how: str = ""                   # how it was confirmed
+    per_depth: List[dict] = field(default_factory=list)
+    divisors: Tuple[str, ...] = ()  # closed-form divisors assumed non-zero
+    trace: object = None            # a float simulator Trace of the run, for plots
+    seconds: float = 0.0
+
+    def to_json(self) -> dict:
+        return {
+            "status": self.status, "depth": self.depth, "explanation": self.explanation,
+            "start": {k: str(v) for k, v in self.start},
+            "decisions": [[str(x) for x in d] for d in self.decisions],
+            "steps": [{"iteration": s.iteration, "start_time": str(s.start_time),
+                       "start_time_decimal": float(s.start_time),
+                       "duration": str(s.duration), "duration_decimal": float(s.duration),
+                       "state": dict(s.state)} for s in self.steps],
+            "final": dict(self.final), "confirmed": self.how,
+            "per_depth": self.per_depth, "closed_form_divisors": list(self.divisors),
+            "seconds": round(self.seconds, 4),
+        }
+
+
+# ------------------------------------------------------------ flows
+_SOLVED: Dict[int, tuple] = {}
+
+
+def _solution(ode: ir.ODE):
+    """x(t) for each evolving x with the inputs symbolic (sympy), cached."""
+    hit = _SOLVED.get(id(ode))
+    if hit is None or hit[0] is not ode:
+        try:
+            fieldf = {x: sympy.sympify(arith.to_sympy(rhs)) for x, rhs in ode.eqs}
+            sol = _triangular(fieldf, [x for x, _ in ode.eqs], True)
+        except (NotSimulable, ZeroDivisionError, sympy.SympifyError, TypeError, ValueError):
+            sol = None
+        hit = _SOLVED[id(ode)] = (ode, sol)
+    if hit[1] is None:
+        raise Unsupported(f"bmc: a flow without a closed form: {printer.program(ode)}")
+    return hit[1]
+
+
+def _taylor(z: ir.Term, k: int) -> ir.Term:
+    out: ir.Term = ir.Number(Fraction(1))
+    for i in range(1, k + 1):
+        out = ir.BinOp("+", out, ir.BinOp("*", ir.Number(Fraction(1, math.factorial(i))),
+                                          ir.BinOp("^", z, ir.Number(Fraction(i)))))
+    return out
+
+
+def exp_bounds(e: ir.Term, z: ir.Term, m: int) -> ir.Formula:
+    """Sound polynomial constraints relating ``e`` to exp(z) (see the module
+    docstring): every real z and e = exp(z) satisfy them."""
+    zero, one = ir.Number(Fraction(0)), ir.Number(Fraction(1))
+    nz = ir.Neg(z)
+    lo, hi = _taylor(z, 2 * m + 1), _taylor(z, 2 * m)
+    neg = conj([ir.Cmp("<=", lo, e), ir.Cmp("<=", e, hi),
+                ir.Cmp("<=", ir.BinOp("*", e, _taylor(nz, 2 * m)), one)])
+    n = 2 * m + 1
+    rem = ir.BinOp("-", one, ir.BinOp("*", ir.Number(Fraction(1, math.factorial(n + 1))),
+                                      ir.BinOp("^", z, ir.Number(Fraction(n + 1)))))
+    pos = conj([ir.Cmp(">=", e, _taylor(z, n)),
+                ir.Cmp("<=", ir.BinOp("*", e, rem), _taylor(z, n)),
+                ir.Cmp("<=", ir.BinOp("*", e, _taylor(nz, n)), one)])
+    return conj([ir.Cmp(">", e, zero), ir.Imply(ir.Cmp("<=", z, zero), neg),
+                 ir.Imply(ir.Cmp(">=", z, zero), pos)])
+
+
+class _Encoder:
+    """The unrolling as IR formulas for z3backend; a decision script to read
+    a run back from a model."""
+
+    def __init__(self, depth: int, max_depth: int, instants, m: int):
+        self.depth, self.max_depth, self.instants, self.m = depth, max_depth, instants, m
+        self.count = 0
+        self.side: List[ir.Formula] = []        # exp bounds, divisor conditions
+        self.divisors: Dict[str, ir.Term] = {}
+        self.exps = 0
+        self.first_loop = True
+
+    def fresh(self, base: str) -> str:
+        self.count += 1
+        return f"{base}#{self.count}"
+
+    def term(self, t, env):
+        return substitute(t, env)
+
+    # sympy closed form -> IR, exponentials replaced by bounded variables
+    def sym(self, e, env, at: ir.Term, cache):
+        if e.is_Rational:
+            return ir.Number(Fraction(int(e.p), int(e.q)))
+        if e.is_Symbol:
+            if e == TIME:
+                return at
+            return env.get(e.name, ir.Var(e.name))
+        if e.is_Add:
+            out = None
+            for a in e.args:
+                x = self.sym(a, env, at, cache)
+                out = x if out is None else ir.BinOp("+", out, x)
+            return out
+        if e.is_Mul:
+            out = None
+            for a in e.args:
+                x = self.sym(a, env, at, cache)
+                out = x if out is None else ir.BinOp("*", out, x)
+            return out
+        if e.is_Pow and e.args[1].is_Integer:
+            base, n = self.sym(e.args[0], env, at, cache), int(e.args[1])
+            if n >= 0:
+                return ir.BinOp("^", base, ir.Number(Fraction(n)))
+            self.divisors[printer.term(base)] = base
+            return ir.BinOp("/", ir.Number(Fraction(1)),
+                            ir.BinOp("^", base, ir.Number(Fraction(-n))))
+        if isinstance(e, sympy.exp):
+            z = self.sym(e.args[0], env, at, cache)
+            key = printer.term(z)
+            if key not in cache:
+                ev = ir.Var(self.fresh("exp"))
+                zv = ir.Var(self.fresh("z"))
+                self.side.append(ir.Cmp("=", zv, z))
+                self.side.append(exp_bounds(ev, zv, self.m))
+                self.exps += 1
+                cache[key] = ev
+            return cache[key]
+        raise Unsupported(f"bmc: cannot encode {e.func.__name__} in a closed form")
+
+    def program(self, a, env, path):
+        """(formula, env, script) for running ``a`` from ``env``."""
+        T = ir.TrueF()
+        if isinstance(a, ir.Assign):
+            v = self.term(a.term, env)
+            env = dict(env)
+            if isinstance(v, (ir.Number, ir.Var)):
+                env[a.var] = v
+                return T, env, None
+            x = ir.Var(self.fresh(a.var))
+            env[a.var] = x
+            return ir.Cmp("=", x, v), env, None
+        if isinstance(a, ir.AssignAny):
+            x = self.fresh(a.var)
+            env = dict(env)
+            env[a.var] = ir.Var(x)
+            return T, env, ("any", a.var, x)
+        if isinstance(a, ir.Test):
+            return self.term(a.cond, env), env, None
+        if isinstance(a, ir.Seq):
+            f1, env, s1 = self.program(a.first, env, path + (0,))
+            f2, env, s2 = self.program(a.second, env, path + (1,))
+            return ir.And(f1, f2), env, ("seq", s1, s2)
+        if isinstance(a, ir.Choice):
+            alts = _flatten(a)
+            sel = self.fresh("choice")
+            outs = [self.program(b, env, path + (("c", k),)) for k, b in enumerate(alts)]
+            changed = sorted({x for _, e2, _ in outs for x in e2 if e2[x] != env.get(x)})
+            merged = dict(env)
+            for x in changed:
+                merged[x] = ir.Var(self.fresh(x))
+            disj = None
+            for k, (f, e2, _) in enumerate(outs):
+                eqs = [ir.Cmp("=", merged[x], e2.get(x, ir.Var(x))) for x in changed]
+                g = conj([ir.Cmp("=", ir.Var(sel), ir.Number(Fraction(k + 1))), f] + eqs)
+                disj = g if disj is None else ir.Or(disj, g)
+            return disj, merged, ("choice", sel, [s for _, _, s in outs])
+        if isinstance(a, ir.Loop):
+            exact = self.first_loop
+            self.first_loop = False
+            n = self.depth if exact else self.max_depth
+            envs, forms, scripts = [env], [], []
+            for i in range(n):
+                f, e2, s = self.program(a.body, envs[-1], path + (("l", i),))
+                forms.append(f)
+                envs.append(e2)
+                scripts.append(s)
+            if exact:
+                return conj(forms), envs[-1], ("loop", None, n, scripts)
+            cnt = self.fresh("iterations")
+            changed = sorted({x for e2 in envs for x in e2 if e2[x] != env.get(x)})
+            merged = dict(env)
+            for x in changed:
+                merged[x] = ir.Var(self.fresh(x))
+            parts = []
+            for i, f in enumerate(forms):
+                parts.append(ir.Imply(ir.Cmp(">=", ir.Var(cnt), ir.Number(Fraction(i + 1))), f))
+            disj = None
+            for i, e2 in enumerate(envs):
+                eqs = [ir.Cmp("=", merged[x], e2.get(x, ir.Var(x))) for x in changed]
+                g = conj([ir.Cmp("=", ir.Var(cnt), ir.Number(Fraction(i)))] + eqs)
+                disj = g if disj is None else ir.Or(disj, g)
+            return conj(parts + [disj]), merged, ("loop", cnt, n, scripts)
+        if isinstance(a, ir.ODE):
+            return self.flow(a, env, path)
+        raise Unsupported(f"bmc: cannot unroll {type(a).__name__}")
+
+    def flow(self, a: ir.ODE, env, path):
+        sol = _solution(a)
+        key = path
+        dur = ir.Var(self.fresh("dur"))
+        dom = a.domain if a.domain is not None else ir.TrueF()
+
+        def state_at(at):
+            cache = {}
+            return {x: self.sym(sol[x], env, at, cache) for x, _ in a.eqs}
+
+        def dom_at(st):
+            e2 = dict(env)
+            e2.update(st)
+            return self.term(dom, e2)
+
+        end = state_at(dur)
+        parts = [ir.Cmp(">=", dur, ir.Number(Fraction(0))), self.term(dom, env)]
+        new = dict(env)
+        for x, v in end.items():
+            xv = ir.Var(self.fresh(x))
+            parts.append(ir.Cmp("=", xv, v))
+            new[x] = xv
+        parts.append(self.term(dom, new))
+        for kind, s in sorted(self.instants.get(key, ())):
+            if kind == "abs":
+                parts.append(ir.Imply(ir.Cmp(">=", dur, ir.Number(s)),
+                                      dom_at(state_at(ir.Number(s)))))
+            else:
+                parts.append(dom_at(state_at(ir.BinOp("*", ir.Number(s), dur))))
+        return conj(parts), new, ("ode", key, dur.name, a)
+
+
+def _divisors_of(fs) -> Dict[str, ir.Term]:
+    out = {}
+    for f in fs:
+        for n in nodes(f):
+            if isinstance(n, ir.BinOp) and n.op == "/":
+                out.setdefault(printer.term(n.right), n.right)
+    return out
+
+
+# ---------------------------------------------------- reading a model
+def _rational(v) -> Fraction:
+    if v.rational is not None:
+        return v.rational
+    s = v.decimal.lstrip("~")
+    return Fraction(s)
+
+
+def _decisions(script, vals, out):
+    if script is None:
+        return
+    kind = script[0]
+    if kind == "seq":
+        _decisions(script[1], vals, out)
+        _decisions(script[2], vals, out)
+    elif kind == "any":
+        out.append(("any", script[1], vals.get(script[2], Fraction(0))))
+    elif kind == "choice":
+        k = int(vals.get(script[1], Fraction(1)))
+        out.append(("choice", k))
+        _decisions(script[2][k - 1], vals, out)
+    elif kind == "loop":
+        _, cnt, n, scripts = script
+        k = n if cnt is None else int(vals.get(cnt, Fraction(0)))
+        out.append(("loop", k))
+        for s in scripts[:k]:
+            _decisions(s, vals, out)
+    elif kind == "ode":
+        out.append(("ode", max(Fraction(0), vals.get(script[2], Fraction(0))), script[1],
+                    script[3]))
+
+
+# ------------------------------------------------ rigorous re-execution
+class _FlowFailed(Exception):
+    def __init__(self, key, ode, env, tau, why):
+        super().__init__(why)
+        self.key, self.ode, self.env, self.tau = key, ode, env, tau
+
+
+class _Rejected(Exception):
+    pass
+
+
+def _execute(a, env, queue, steps, clock, iteration):
+    """Run ``a`` rigorously with every decision given (as replay._run, with
+    explicit loop counts). Records each flow in ``steps``."""
+    if isinstance(a, ir.Assign):
+        env[a.var] = arith.rterm(a.term, env)
+    elif isinstance(a, ir.AssignAny):
+        d = queue.pop(0)
+        env[a.var] = Fraction(d[2])
+    elif isinstance(a, ir.Test):
+        r = rformula(a.cond, env)
+        if r is not True:
+            raise _Rejected(f"test `{printer.formula(a.cond)}` is "
+                            f"{'false' if r is False else 'undecided'} in the rigorous run")
+    elif isinstance(a, ir.Seq):
+        _execute(a.first, env, queue, steps, clock, iteration)
+        _execute(a.second, env, queue, steps, clock, iteration)
+    elif isinstance(a, ir.Choice):
+        d = queue.pop(0)
+        _execute(_flatten(a)[d[1] - 1], env, queue, steps, clock, iteration)
+    elif isinstance(a, ir.Loop):
+        d = queue.pop(0)
+        for i in range(d[1]):
+            _execute(a.body, env, queue, steps, clock, iteration + [i + 1])
+    elif isinstance(a, ir.ODE):
+        d = queue.pop(0)
+        tau = d[1]
+        before = dict(env)
+        try:
+            replay._flow(a, env, tau)
+        except replay._Fail as e:
+            raise _FlowFailed(d[2], a, before, tau, str(e)) from None
+        steps.append(Step(iteration[0] if iteration else 0, clock[0], tau,
+                          tuple(sorted((k, replay._show(v)) for k, v in env.items()))))
+        clock[0] += tau
+    else:
+        raise _Rejected(f"cannot re-check {type(a).__name__}")
+
+
+def _violation_instant(ode, env, tau) -> Optional[Fraction]:
+    """Where the float solution of a flow first leaves its domain, or None."""
+    try:
+        cf = closed_form(ode, {n: Fraction(env[n]) if isinstance(env[n], Fraction)
+                               else Fraction(arith.decimal(env[n])) for n in inputs_of(ode)})
+    except (NotSimulable, ValueError, TypeError, KeyError):
+        cf = None
+    if cf is None or tau <= 0:
+        return None
+    ts = np.linspace(0.0, float(tau), 513)
+    fenv = {k: arith.decimal(v) for k, v in env.items()}
+    vals = cf.at(ts, fenv)
+    e2 = dict(fenv)
+    e2.update(vals)
+    dom = ode.domain if ode.domain is not None else ir.TrueF()
+    ok = np.broadcast_to(np.asarray(fformula(dom, e2)), ts.shape)
+    bad = np.nonzero(~ok)[0]
+    i = int(bad[0]) if len(bad) else 256
+    return Fraction(repr(float(ts[i]))).limit_denominator(10 ** 6)
+
+
+def _confirm(program, start, decisions, assumptions, goal_false, goal_true):
+    """Re-run from ``start`` rigorously. Returns (ok, how, steps, final) or
+    raises _FlowFailed where a flow leaves its domain."""
+    env = dict(start)
+    if rformula(assumptions, env) is not True:
+        return False, "the start state does not satisfy the assumptions exactly", (), ()
+    queue = [d[:3] if d[0] == "ode" else d for d in decisions]
+    steps: List[Step] = []
+    try:
+        _execute(program, env, queue, steps, [Fraction(0)], [])
+    except _Rejected as e:
+        return False, str(e), (), ()
+    except (NotRigorous, NotSimulable, ZeroDivisionError) as e:
+        return False, f"not rigorously executable: {e}", (), ()
+    final = tuple(sorted((k, replay._show(v)) for k, v in env.items()))
+    try:
+        v = rformula(goal_false, env) if goal_false is not None else rformula(goal_true, env)
+    except NotRigorous as e:
+        return False, f"the goal cannot be decided: {e}", steps, final
+    want = False if goal_false is not None else True
+    if v is not want:
+        return False, ("the final state does not show it" if v is not None
+                       else "interval bounds too wide to decide the final state"), steps, final
+    exact = all(isinstance(x, Fraction) for x in env.values())
+    how = ("in exact rational arithmetic" if exact else
+           "with interval arithmetic (mpmath, outward rounding)") + \
+        ", every test and the domain on every whole flow re-checked"
+    return True, how, steps, final
+
+
+def _float_trace(program, start, decisions):
+    """The run in floats through the simulator, for plots and reports."""
+    loops = [d[1] for d in decisions if d[0] == "loop"]
+    rest = [(d[0], float(d[1])) if d[0] == "ode" else d for d in decisions if d[0] != "loop"]
+
+    class _G(Given):
+        def iterations(self, loop):
+            return loops.pop(0) if loops else 0
+
+    try:
+        n = loops.pop(0) if isinstance(program, ir.Loop) and loops else 1
+        sim = Simulator(_G(rest), 1e9, numeric=False)
+        return sim.run(program, {k: v for k, v in start}, n)
+    except Exception:         # a plot is advice: losing it loses nothing
+        return None
+
+
+# ------------------------------------------------------------- driver
+PIN_VALUE = Fraction(1)
+PIN_TIMEOUT = 10.0        # per pinned query
+
+
+def pin_schedule(constants, limit: int = 6):
+    """Constant valuations to try where the query over symbolic constants is
+    too hard for Z3 (the angular models: exponentials with symbolic rates):
+    every constant fixed to 1, then every constant but one (in name order,
+    the first ``limit``). Polynomial queries in the state alone are far
+    easier, and the initial state stays free (a threshold such as d matters
+    only through d - pos). Only a way to find candidates: a run found with
+    pinned constants is as real as any (it is confirmed the same way), but an
+    unsat answer with pinned constants shows nothing about other values."""
+    cs = sorted(constants)
+    if not cs:
+        return []
+    out = [{c: PIN_VALUE for c in cs}]
+    for c in cs[:limit]:
+        out.append({k: PIN_VALUE for k in cs if k != c})
+    return out
+
+
+class _Ctx:
+    def __init__(self, model, program, assumptions, post, reach, depth, names, timeout):
+        self.model, self.program, self.assumptions = model, program, assumptions
+        self.post, self.reach, self.depth, self.names = post, reach, depth, names
+        self.timeout = timeout
+        self.instants: Dict[tuple, set] = {}
+        self.divisors: Dict[str, ir.Term] = {}
+
+
+def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
+    """One depth, refined until Z3 says unsat, a candidate confirms, or the
+    refinements run out. Returns (status, rounds, note, found) with status
+    unsat | found | inconclusive and found = (start, decisions, steps, final, how)."""
+    level, rounds = 0, 0
+    note = ""
+    while True:
+        if deadline and time.perf_counter() > deadline:
+            return "inconclusive", rounds, "time cap reached", None
+        rounds += 1
+        enc = _Encoder(j, ctx.depth, ctx.instants, TAYLOR_M[level])
+        env0 = {x: ir.Var(x) for x in ctx.names}
+        f, env, script = enc.program(ctx.program, env0, ())
+        goal = substitute(ctx.reach, env) if ctx.reach is not None \
+            else ir.Not(substitute(ctx.post, env))
+        hyps = [ctx.assumptions, f, goal] + enc.side
+        hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted((pin or {}).items())]
+        ctx.divisors.update(enc.divisors)
+        # runs that divide by zero are no runs: excluding them keeps the
+        # solver from "finding" one through x/0 (z3backend's convention)
+        hyps += [ir.Cmp("!=", d, ir.Number(Fraction(0)))
+                 for _, d in sorted(_divisors_of(hyps).items())]
+        left = timeout if not deadline else max(0.5, min(timeout, deadline - time.perf_counter()))
+        res = z3backend.check_valid(tuple(hyps), ir.FalseF(), left)
+        if res.status == "valid":
+            return "unsat", rounds, note, None
+        if res.status != "invalid" or not res.model:
+            return "inconclusive", rounds, f"Z3: {res.status} ({res.reason})", None
+        try:
+            vals = {n: _rational(v) for n, v in res.model}
+        except (ValueError, ZeroDivisionError):
+            return "inconclusive", rounds, "a model value could not be read", None
+        start = tuple((x, vals.get(x, Fraction(0))) for x in ctx.names)
+        decisions: List[tuple] = []
+        _decisions(script, vals, decisions)
+        outcome = _try_confirm(ctx.program, start, decisions, ctx.assumptions,
+                               None if ctx.reach is not None else ctx.post, ctx.reach)
+        if isinstance(outcome, tuple):
+            ok, how, steps, final, decisions = outcome
+            if ok:
+                return "found", rounds, "", (start, tuple(decisions), tuple(steps), final, how)
+            note = how
+        else:                      # a flow left its domain: block that instant
+            s = _violation_instant(outcome.ode, outcome.env, outcome.tau)
+            new = set()
+            if s is not None:
+                new.add(("abs", s))
+                if outcome.tau > 0:
+                    new.add(("rel", (s / outcome.tau).limit_denominator(10 ** 6)))
+            have = ctx.instants.setdefault(outcome.key, set())
+            if new - have and rounds < MAX_ROUNDS:
+                have |= new
+                note = "a flow left its domain mid-flow: that instant is now required"
+                continue
+            note = "a flow left its domain mid-flow, and no new instant was found"
+        if enc.exps and level + 1 < len(TAYLOR_M) and rounds < MAX_ROUNDS:
+            level += 1             # the exp enclosure may be what is too loose
+            continue
+        return "inconclusive", rounds, f"candidate not confirmed: {note}", None
+
+
+def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
+        timeout: float = QUERY_TIMEOUT, seconds: float = 0.0, min_depth: int = 0,
+        pin: bool = True) -> BmcResult:
+    """Search for a run of depth ``min_depth`` .. ``depth`` that violates the
+    postcondition (``reach`` None) or ends in ``reach``. ``seconds``: an
+    overall cap (0: none); ``timeout``: per query over symbolic constants;
+    ``pin``: where that query is not decided, try ``pin_schedule``."""
+    t0 = time.perf_counter()
+    deadline = t0 + seconds if seconds else 0.0
+    parts = problem_parts(model.problem)
+    if parts is None:
+        raise Unsupported("bmc: the Problem is not of the form assumptions -> [program] post")
+    assumptions, program, post = parts
+    names = sorted(model.constants | model.state_vars
+                   | free_symbols(assumptions) | free_symbols(post)
+                   | (free_symbols(reach) if reach is not None else set()))
+    ctx = _Ctx(model, program, assumptions, post, reach, depth, names, timeout)
+    per_depth: List[dict] = []
+    what = "a reachability witness" if reach is not None else "a counterexample"
+    settled = min_depth - 1          # every depth up to here: unsat over symbolic constants
+    open_note = ""
+    for j in range(min_depth, depth + 1):
+        td = time.perf_counter()
+        status, rounds, note, found = _attempt(ctx, j, None, timeout, deadline)
+        row = {"depth": j, "status": status, "rounds": rounds}
+        if status == "inconclusive" and pin:
+            for p in pin_schedule(model.constants):
+                if deadline and time.perf_counter() > deadline:
+                    break
+                st2, r2, n2, found = _attempt(ctx, j, p, min(timeout, PIN_TIMEOUT), deadline)
+                row["pinned_tries"] = row.get("pinned_tries", 0) + 1
+                if st2 == "found":
+                    status = "found"
+                    row["pinned"] = {k: str(v) for k, v in sorted(p.items())}
+                    break
+        row["status"] = status
+        row["seconds"] = round(time.perf_counter() - td, 4)
+        if note and status != "found":
+            row["note"] = note
+        per_depth.append(row)
+        if status == "found":
+            start, decisions, steps, final, how = found
+            tr = _float_trace(program, start, decisions)
+            pinned = " (found with some constants fixed to 1)" if "pinned" in row else ""
+            return BmcResult(FOUND, j, f"{what} of depth {j} (loop iterations){pinned}, "
+                                       f"confirmed {how}",
+                             start, decisions, steps, final, how, per_depth,
+                             tuple(sorted(ctx.divisors)), tr, time.perf_counter() - t0)
+        if status == "unsat" and settled == j - 1:
+            settled = j
+        elif status != "unsat" and not open_note:
+            open_note = f"depth {j}: {note}"
+        if deadline and time.perf_counter() > deadline:
+            break
+    last = per_depth[-1]["depth"] if per_depth else depth
+    if settled == depth:
+        return BmcResult(NONE_UP_TO, depth,
+                         f"no {what[2:]} up to depth {depth} (loop iterations); "
+                         f"this is a bounded search, not a proof",
+                         per_depth=per_depth, divisors=tuple(sorted(ctx.divisors)),
+                         seconds=time.perf_counter() - t0)
+    up_to = (f"no {what[2:]} up to depth {settled}" if settled >= min_depth
+             else f"no depth settled")
+    return BmcResult(INCONCLUSIVE, settled + 1,
+                     f"inconclusive: {up_to}; searched to depth {last} without a confirmed "
+                     f"run ({open_note})",
+                     per_depth=per_depth, divisors=tuple(sorted(ctx.divisors)),
+                     seconds=time.perf_counter() - t0)
+
+
+def _try_confirm(program, start, decisions, assumptions, post, reach):
+    """Confirm a candidate; rational approximations of irrational durations
+    are tried slightly shorter too (a boundary stop may overshoot by rounding).
+    Returns (ok, how, steps, final, decisions) or the _FlowFailed of the
+    first try."""
+    first_fail = None
+    last = None
+    for scale in (Fraction(1), 1 - Fraction(1, 10 ** 9), 1 - Fraction(1, 10 ** 6)):
+        ds = [("ode", d[1] * scale, d[2], d[3]) if d[0] == "ode" else d for d in decisions]
+        try:
+            ok, how, steps, final = _confirm(program, dict(start), ds, assumptions, post, reach)
+        except _FlowFailed as e:
+            first_fail = first_fail or e
+            continue
+        if ok:
+            return ok, how, steps, final, [d[:3] if d[0] == "ode" else d for d in ds]
+        last = last or (ok, how, steps, final, ds)
+    if first_fail is not None and last is None:
+        return first_fail
+    return last
