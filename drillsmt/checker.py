@@ -120,8 +120,41 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         for ob, res in zip(needed, solve_all(needed, timeout, session)):
             solved[ob.id] = res
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
-                      model.constants, explain, search)
+                      model.constants, explain, search, lambda: _bounded(model))
     return replace(decided, seconds=time.perf_counter() - t0)   # with replays and search
+
+
+BMC_DEPTH = 2          # loop iterations tried by check on entries not proved (0: no BMC)
+BMC_SECONDS = 6.0      # per entry, a cap
+BMC_TIMEOUT = 2.0      # per query over symbolic constants (then pinned constants)
+
+
+def _bounded(model):
+    """Bounded model checking (dynamics.bmc) on an entry that is not proved
+    and whose solver models replayed to no real run. Returns (counterexample,
+    message) for a run confirmed from an initial state, else (None, note):
+    what BMC could say, never a proof."""
+    if BMC_DEPTH <= 0:
+        return None, ""
+    from .dynamics import bmc
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            r = bmc.run(model, BMC_DEPTH, timeout=BMC_TIMEOUT, seconds=BMC_SECONDS)
+    except Unsupported as e:
+        return None, f"bmc: not run ({e.construct})"
+    except Exception as e:    # BMC is a search: a bug in it must not change a verdict
+        return None, f"bmc: failed ({type(e).__name__}: {e})"
+    if r.status != bmc.FOUND:
+        return None, f"bmc: {r.explanation}"
+    from .dynamics import replay as rp
+    state = tuple((n, _value(v)) for n, v in r.start)
+    runs = f"{r.depth} loop iteration{'s' * (r.depth != 1)}"
+    cex = Counterexample("bmc", f"a run of {runs}", state, True, r.explanation,
+                         tuple(n for n, _ in state), (), rp.GENUINE, r.explanation, r.trace,
+                         r.violated, r.final)
+    return cex, (f"refuted: bounded model checking found a real run that violates "
+                 f"`{r.violated}` after {runs} ({r.explanation})")
 
 
 class _Pool:
@@ -269,7 +302,8 @@ MAX_REPLAYS = 6        # invalid obligations replayed per entry, in order
 
 def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
             seconds: float, source_names=frozenset(), constants=frozenset(),
-            explain: bool = False, search: float = SEARCH_SECONDS) -> EntryResult:
+            explain: bool = False, search: float = SEARCH_SECONDS,
+            bounded=None) -> EntryResult:
     counts: Dict[str, int] = {}
     for n in notes:
         counts[n] = counts.get(n, 0) + 1
@@ -341,6 +375,16 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     for r, rep in _other_models(invalid[:MAX_REPLAYS], replays, constants, explain):
         if genuine(rep):
             return refuted_by(r, rep, "replaying another model of")
+    # bounded model checking before the search: it looks for a real run from
+    # the Problem's assumptions directly, where the search only perturbs
+    # the solver's models (``bounded``: from check_entry, with the model)
+    if bad and bounded is not None:
+        cex, said = bounded()
+        if cex is not None:
+            return EntryResult(file, name, Verdict.REFUTED, seconds, said, tuple(results), cex,
+                               tuple(notes))
+        if said:
+            notes = notes + [said]
     for r, rep in _searched(invalid, replays, constants, explain, search):
         if genuine(rep):
             return refuted_by(r, rep, "a search near the solver's model of")

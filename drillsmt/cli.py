@@ -5,6 +5,7 @@
     python -m drillsmt mutate FILE [--timeout S] [--json]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
     python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
+    python -m drillsmt bmc PATH [--depth K] [--reach F] [--assume F] [--params [TOML] [--initial]] [--plot PNG] [--json]
 
 ``check`` proves the entries of .kyx archives and prints a verdict per entry
 (``--json``: one JSON document). ``--report DIR`` also writes, for every
@@ -28,7 +29,10 @@ input could not be read or the folder cannot be written. ``mutate``: 0 the run c
 proved, 2 usage error or unreadable input. ``simulate``: 0 the
 postcondition held in the simulated run, 1 it failed there, 2 usage error or
 unreadable input or parameters. ``fuzz``: 0 no confirmed violation, 1 a
-confirmed violation, 2 usage error or unreadable input. The CLI prints
+confirmed violation, 2 usage error or unreadable input. ``bmc``: 0 no
+counterexample up to K (``--reach``: a witness found), 1 a confirmed
+counterexample (``--reach``: no witness up to K), 2 usage error or
+unreadable input, 3 inconclusive (``drillsmt.bounded``). The CLI prints
 results; it decides nothing.
 """
 
@@ -40,7 +44,7 @@ import os
 import sys
 import time
 
-from . import checker, fuzzing, mutate, report, simulation
+from . import bounded, checker, fuzzing, mutate, report, simulation
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -92,7 +96,10 @@ def main(argv=None) -> int:
     mutate.add_parser(sub)
     simulation.add_parser(sub)
     fuzzing.add_parser(sub)
+    bounded.add_parser(sub)
     args = ap.parse_args(argv)
+    if args.command == "bmc":
+        return bounded.main(args)
     if args.command == "fuzz":
         return fuzzing.main(args)
     if args.command == "mutate":

@@ -58,7 +58,7 @@ import sympy
 from ..backends import z3backend
 from ..errors import Unsupported
 from ..frontend import ir, printer
-from ..frontend.walk import conj, free_symbols, nodes, substitute
+from ..frontend.walk import conj, conjuncts, free_symbols, nodes, substitute
 from . import arith, replay
 from .arith import NotRigorous, NotSimulable, fformula, rformula
 from .flows import TIME, _triangular, closed_form, inputs_of
@@ -96,6 +96,7 @@ class BmcResult:
     divisors: Tuple[str, ...] = ()  # closed-form divisors assumed non-zero
     trace: object = None            # a float simulator Trace of the run, for plots
     seconds: float = 0.0
+    violated: str = ""              # the postcondition's conjunct that fails at the end
 
     def to_json(self) -> dict:
         return {
@@ -109,6 +110,7 @@ class BmcResult:
             "final": dict(self.final), "confirmed": self.how,
             "per_depth": self.per_depth, "closed_form_divisors": list(self.divisors),
             "seconds": round(self.seconds, 4),
+            **({"violated": self.violated} if self.violated else {}),
         }
 
 
@@ -426,6 +428,9 @@ def _violation_instant(ode, env, tau) -> Optional[Fraction]:
     return Fraction(repr(float(ts[i]))).limit_denominator(10 ** 6)
 
 
+violated_conjunct = [""]      # set by _confirm for the run it confirms last
+
+
 def _confirm(program, start, decisions, assumptions, goal_false, goal_true):
     """Re-run from ``start`` rigorously. Returns (ok, how, steps, final) or
     raises _FlowFailed where a flow leaves its domain."""
@@ -449,6 +454,9 @@ def _confirm(program, start, decisions, assumptions, goal_false, goal_true):
     if v is not want:
         return False, ("the final state does not show it" if v is not None
                        else "interval bounds too wide to decide the final state"), steps, final
+    if goal_false is not None:
+        bad = [c for c in conjuncts(goal_false) if rformula(c, env) is False]
+        violated_conjunct[0] = printer.formula(bad[0]) if bad else printer.formula(goal_false)
     exact = all(isinstance(x, Fraction) for x in env.values())
     how = ("in exact rational arithmetic" if exact else
            "with interval arithmetic (mpmath, outward rounding)") + \
@@ -613,7 +621,8 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
             return BmcResult(FOUND, j, f"{what} of depth {j} (loop iterations){pinned}, "
                                        f"confirmed {how}",
                              start, decisions, steps, final, how, per_depth,
-                             tuple(sorted(ctx.divisors)), tr, time.perf_counter() - t0)
+                             tuple(sorted(ctx.divisors)), tr, time.perf_counter() - t0,
+                             violated_conjunct[0] if reach is None else "")
         if status == "unsat" and settled == j - 1:
             settled = j
         elif status != "unsat" and not open_note:
