@@ -591,6 +591,8 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
                    | free_symbols(assumptions) | free_symbols(post)
                    | (free_symbols(reach) if reach is not None else set()))
     ctx = _Ctx(model, program, assumptions, post, reach, depth, names, timeout)
+    if not any(isinstance(n, ir.Loop) for n in nodes(program)):
+        depth = min_depth = 0       # without a loop every depth is the same query
     per_depth: List[dict] = []
     what = "a reachability witness" if reach is not None else "a counterexample"
     settled = min_depth - 1          # every depth up to here: unsat over symbolic constants
