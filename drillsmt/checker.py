@@ -120,7 +120,7 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         for ob, res in zip(needed, solve_all(needed, timeout, session)):
             solved[ob.id] = res
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
-                      model.constants, explain, search, lambda: _bounded(model))
+                      model.constants, explain, search, lambda: _bounded(model, timeout))
     return replace(decided, seconds=time.perf_counter() - t0)   # with replays and search
 
 
@@ -129,7 +129,7 @@ BMC_SECONDS = 6.0      # per entry, a cap
 BMC_TIMEOUT = 2.0      # per query over symbolic constants (then pinned constants)
 
 
-def _bounded(model):
+def _bounded(model, timeout: float = BMC_TIMEOUT):
     """Bounded model checking (dynamics.bmc) on an entry that is not proved
     and whose solver models replayed to no real run. Returns (counterexample,
     message) for a run confirmed from an initial state, else (None, note):
@@ -140,7 +140,7 @@ def _bounded(model):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            r = bmc.run(model, BMC_DEPTH, timeout=BMC_TIMEOUT, seconds=BMC_SECONDS)
+            r = bmc.run(model, BMC_DEPTH, timeout=min(timeout, BMC_TIMEOUT), seconds=BMC_SECONDS)
     except Unsupported as e:
         return None, f"bmc: not run ({e.construct})"
     except Exception as e:    # BMC is a search: a bug in it must not change a verdict

@@ -511,6 +511,7 @@ class _Ctx:
         self.timeout = timeout
         self.instants: Dict[tuple, set] = {}
         self.divisors: Dict[str, ir.Term] = {}
+        self.exps = False           # some flow has an exponential solution
 
 
 def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
@@ -531,6 +532,7 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
         hyps = [ctx.assumptions, f, goal] + enc.side
         hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted((pin or {}).items())]
         ctx.divisors.update(enc.divisors)
+        ctx.exps = ctx.exps or enc.exps > 0
         # runs that divide by zero are no runs: excluding them keeps the
         # solver from "finding" one through x/0 (z3backend's convention)
         hyps += [ir.Cmp("!=", d, ir.Number(Fraction(0)))
@@ -587,6 +589,10 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
     if parts is None:
         raise Unsupported("bmc: the Problem is not of the form assumptions -> [program] post")
     assumptions, program, post = parts
+    from ..frontend.walk import has_modality
+    if has_modality(assumptions) or has_modality(post) or \
+            (reach is not None and has_modality(reach)):
+        raise Unsupported("bmc: a modality in the assumptions or the postcondition")
     names = sorted(model.constants | model.state_vars
                    | free_symbols(assumptions) | free_symbols(post)
                    | (free_symbols(reach) if reach is not None else set()))
@@ -601,7 +607,9 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         td = time.perf_counter()
         status, rounds, note, found = _attempt(ctx, j, None, timeout, deadline)
         row = {"depth": j, "status": status, "rounds": rounds}
-        if status == "inconclusive" and pin:
+        # pinning pays where exponentials with symbolic rates make the query
+        # hard; polynomial queries that Z3 cannot settle stay as hard pinned
+        if status == "inconclusive" and pin and ctx.exps:
             for p in pin_schedule(model.constants):
                 if deadline and time.perf_counter() > deadline:
                     break
