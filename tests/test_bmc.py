@@ -59,29 +59,50 @@ def test_finds_the_crossing_of_braking_at_half_B():
     assert r.steps and all(s.duration >= 0 for s in r.steps)
 
 
-def test_finds_the_figure_5_crossing_with_an_exponential_flow():
-    m = _model(ENC / "flawed" / "4-quadratic-bound-both-signs.kyx")
-    r = bmc.run(m, 1, timeout=2.0, seconds=30)
-    assert r.status == bmc.FOUND
-    assert "interval" in r.how               # exp: confirmed with outward-rounded intervals
-    fin = dict(r.final)
-    assert _interval(fin["pos"]).a > _interval(fin["d"]).b or \
-        (_interval(fin["a2"]) * _interval(fin["Jr"]) * _interval(fin["w"]) / _interval(fin["c"])).a \
-        > (_interval(fin["d"]) - _interval(fin["pos"])).b
-
-
 def test_check_refutes_the_figure_5_variant_by_bmc():
+    # the search near the solver's models found this one only by luck; BMC
+    # finds it from the assumptions, through an exponential flow
     [r] = check_file(str(ENC / "flawed" / "4-quadratic-bound-both-signs.kyx"))
     assert r.verdict == Verdict.REFUTED
     c = r.counterexample
     assert c.obligation == "bmc" and c.genuine and c.run is not None
+    assert "interval" in c.explanation        # exp: outward-rounded intervals
+    fin = {k: _interval(v) for k, v in c.final}
+    assert fin["pos"].a > fin["d"].b or \
+        (fin["a2"] * fin["Jr"] * fin["w"] / fin["c"]).a > (fin["d"] - fin["pos"]).b
+
+
+def test_the_invalid_bouncing_ball_of_the_corpus_is_refuted_by_bmc(corpus_dir):
+    # SOURCES.md: its precondition allows h = -1, and with zero iterations
+    # h >= 0 fails; the replays of its failed obligations did not show that
+    [r] = check_file(str(corpus_dir / "release-bouncing-ball-cex.kyx"), timeout=2)
+    assert r.verdict == Verdict.REFUTED
+    assert r.counterexample.obligation == "bmc"
+    start = {k: v.rational for k, v in r.counterexample.state}
+    assert start["h"] < 0
+
+
+def test_decisions_that_do_not_fit_are_rejected_not_crashed():
+    m = _model(ENC / "flawed" / "1-brake-half-B.kyx")
+    r = bmc.run(m, 1)
+    assumptions, program, post = problem_parts(m.problem)
+    ok, *_ = bmc._confirm(program, dict(r.start), r.decisions, assumptions, post, None)
+    assert ok
+    # the same run stopped at time 0 keeps the property: not confirmed
+    short = [("ode", Fraction(0), d[2]) if d[0] == "ode" else d for d in r.decisions]
+    ok, why, *_ = bmc._confirm(program, dict(r.start), short, assumptions, post, None)
+    assert not ok
+    for bad in ([("choice", 7)] + list(r.decisions[1:]), list(r.decisions[:-1]),
+                [("any", "x", 1)] + list(r.decisions)):
+        ok, why, *_ = bmc._confirm(program, dict(r.start), bad, assumptions, post, None)
+        assert not ok and why
 
 
 # ------------------------------------------------------ proved models
 @pytest.mark.parametrize("name,depth", [("1-basic-motion", 3), ("2-angular-motion", 1),
                                         ("3-friction", 1), ("4-time-triggered", 1)])
 def test_no_counterexample_on_the_proved_models(name, depth):
-    r = bmc.run(_model(ENC / f"{name}.kyx"), depth, timeout=3.0, seconds=8)
+    r = bmc.run(_model(ENC / f"{name}.kyx"), depth, timeout=2.0, seconds=5)
     assert r.status != bmc.FOUND, r.explanation
     if name == "1-basic-motion":
         assert r.status == bmc.NONE_UP_TO and "not a proof" in r.explanation

@@ -369,14 +369,19 @@ class _Rejected(Exception):
     pass
 
 
+def _next(queue, kind):
+    if not queue or queue[0][0] != kind:
+        raise _Rejected("the decisions do not fit the program")
+    return queue.pop(0)
+
+
 def _execute(a, env, queue, steps, clock, iteration):
     """Run ``a`` rigorously with every decision given (as replay._run, with
     explicit loop counts). Records each flow in ``steps``."""
     if isinstance(a, ir.Assign):
         env[a.var] = arith.rterm(a.term, env)
     elif isinstance(a, ir.AssignAny):
-        d = queue.pop(0)
-        env[a.var] = Fraction(d[2])
+        env[a.var] = Fraction(_next(queue, "any")[2])
     elif isinstance(a, ir.Test):
         r = rformula(a.cond, env)
         if r is not True:
@@ -386,20 +391,30 @@ def _execute(a, env, queue, steps, clock, iteration):
         _execute(a.first, env, queue, steps, clock, iteration)
         _execute(a.second, env, queue, steps, clock, iteration)
     elif isinstance(a, ir.Choice):
-        d = queue.pop(0)
-        _execute(_flatten(a)[d[1] - 1], env, queue, steps, clock, iteration)
+        alts = _flatten(a)
+        k = _next(queue, "choice")[1]
+        if not 1 <= k <= len(alts):
+            raise _Rejected("a choice outside the program's alternatives")
+        _execute(alts[k - 1], env, queue, steps, clock, iteration)
     elif isinstance(a, ir.Loop):
-        d = queue.pop(0)
-        for i in range(d[1]):
+        for i in range(_next(queue, "loop")[1]):
             _execute(a.body, env, queue, steps, clock, iteration + [i + 1])
     elif isinstance(a, ir.ODE):
-        d = queue.pop(0)
-        tau = d[1]
+        d = _next(queue, "ode")
+        tau = Fraction(d[1])
+        if tau < 0:
+            raise _Rejected("a negative flow duration")
         before = dict(env)
-        try:
-            replay._flow(a, env, tau)
-        except replay._Fail as e:
-            raise _FlowFailed(d[2], a, before, tau, str(e)) from None
+        if tau == 0:
+            # a flow of duration 0 changes nothing; it needs its domain now
+            dom = a.domain if a.domain is not None else ir.TrueF()
+            if rformula(dom, env) is not True:
+                raise _Rejected("the domain does not hold at the start of a flow")
+        else:
+            try:
+                replay._flow(a, env, tau)
+            except replay._Fail as e:
+                raise _FlowFailed(d[2], a, before, tau, str(e)) from None
         steps.append(Step(iteration[0] if iteration else 0, clock[0], tau,
                           tuple(sorted((k, replay._show(v)) for k, v in env.items()))))
         clock[0] += tau
@@ -441,6 +456,8 @@ def _confirm(program, start, decisions, assumptions, goal_false, goal_true):
     steps: List[Step] = []
     try:
         _execute(program, env, queue, steps, [Fraction(0)], [])
+        if queue:
+            raise _Rejected("the decisions do not fit the program")
     except _Rejected as e:
         return False, str(e), (), ()
     except (NotRigorous, NotSimulable, ZeroDivisionError) as e:
