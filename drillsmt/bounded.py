@@ -177,6 +177,9 @@ def main(args) -> int:
     except DrillsmtError as e:
         print(f"drillsmt: error: {e}", file=sys.stderr)
         return EXIT_ERROR
+    except BrokenPipeError:       # output piped into head & co.: stop quietly
+        sys.stderr.close()
+        return code
     except OSError as e:
         print(f"drillsmt: error: {getattr(e, 'filename', '') or ''}: {e.strerror or e}",
               file=sys.stderr)
@@ -184,9 +187,6 @@ def main(args) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:       # output piped into head & co.: stop quietly
-        sys.stderr.close()
-        return code
     try:
         if args.json:
             print(json.dumps({"results": [{"file": args.file, "entry": m.name,

@@ -59,8 +59,11 @@ def test_refuted_exit_code_and_exact_counterexample(tmp_path):
 
 
 def test_unproved_exit_code(tmp_path):
+    # safe (x only grows) but the invariant does not follow from x >= 1: unproved.
+    # (x := x - 1 was used here before; that model is unsafe after two
+    # iterations, and bounded model checking now refutes it)
     f = write(tmp_path, "u.kyx", 'ArchiveEntry "u"\nProgramVariables Real x; End.\n'
-              'Problem x >= 1 -> [{x := x - 1;}*@invariant(x >= 0)]x >= 0 End.\nEnd.\n')
+              'Problem x >= 1 -> [{x := x + 1;}*@invariant(x >= 2)]x >= 0 End.\nEnd.\n')
     code, out, _ = run("check", f)
     assert code == 1 and "UNPROVED" in out
 

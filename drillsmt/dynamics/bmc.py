@@ -32,6 +32,15 @@ duration (``Q(x(theta*t))``), and Z3 is asked again. Every added constraint
 is a necessary condition of a real run, so the encoding stays an
 over-approximation of the real runs.
 
+Hard queries. Over symbolic constants, exponentials with symbolic rates
+(the angular models) are often beyond Z3 within seconds; there the same
+depth is retried with constants fixed (``pin_schedule``). A run found so is
+confirmed like any other; an unsat answer with fixed constants settles
+nothing, so the depth stays inconclusive. Queries have time limits, so on a
+loaded machine a depth may come out inconclusive that settles elsewhere;
+the answers given are the same whenever they are given (Z3's seeds are
+fixed in z3backend).
+
 What it must never do: call anything "proved", or report a run that was not
 confirmed. A run is reported only after the rigorous re-execution from an
 initial state (exact rationals; intervals for exp) shows every test, the
@@ -660,7 +669,8 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
     if settled == depth:
         return BmcResult(NONE_UP_TO, depth,
                          f"no {what[2:]} up to depth {depth} (loop iterations); "
-                         f"this is a bounded search, not a proof",
+                         f"this is a bounded search, not a proof"
+                         + _divisor_caveat(ctx, assumptions, model.constants),
                          per_depth=per_depth, divisors=tuple(sorted(ctx.divisors)),
                          seconds=time.perf_counter() - t0)
     up_to = (f"no {what[2:]} up to depth {settled}" if settled >= min_depth
@@ -670,6 +680,20 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
                      f"run ({open_note})",
                      per_depth=per_depth, divisors=tuple(sorted(ctx.divisors)),
                      seconds=time.perf_counter() - t0)
+
+
+def _divisor_caveat(ctx, assumptions, constants) -> str:
+    """The closed forms divide by their coefficients (``c``, ``Jr``): runs
+    where one is zero are outside the encoding. Say so unless the
+    assumptions make each non-zero."""
+    open_ = []
+    for shown, d in sorted(ctx.divisors.items()):
+        if not free_symbols(d) <= set(constants) or z3backend.check_valid(
+                (assumptions,), ir.Cmp("!=", d, ir.Number(Fraction(0))), 2.0).status != "valid":
+            open_.append(shown)
+    one = len(open_) == 1
+    return (f" (runs where {', '.join(open_)} {'is' if one else 'are'} zero are not covered: "
+            f"the closed forms divide by {'it' if one else 'them'})") if open_ else ""
 
 
 def _try_confirm(program, start, decisions, assumptions, post, reach):
