@@ -1,6 +1,6 @@
 """Command line.
 
-    python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--report DIR]
+    python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--bmc K] [--report DIR]
     python -m drillsmt export PATH... --smt2 DIR
     python -m drillsmt mutate FILE [--timeout S] [--json]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
@@ -87,6 +87,9 @@ def main(argv=None) -> int:
     c.add_argument("--search", type=float, default=checker.SEARCH_SECONDS, metavar="SECONDS",
                    help="cap on the falsification search per entry that is not proved "
                         f"(default {checker.SEARCH_SECONDS:g}; 0: no search)")
+    c.add_argument("--bmc", type=int, default=checker.BMC_DEPTH, metavar="K",
+                   help="bounded model checking depth on entries not proved "
+                        f"(default {checker.BMC_DEPTH}; 0: none)")
     c.add_argument("--report", metavar="DIR",
                    help="write a Markdown report with plots for each entry not proved, "
                         "and DIR/index.md")
@@ -120,6 +123,9 @@ def main(argv=None) -> int:
         ap.error("--jobs must be 0 or more")
     if args.search < 0:
         ap.error("--search must be 0 or more")
+    if args.bmc < 0:
+        ap.error("--bmc must be 0 or more")
+    checker.BMC_DEPTH = args.bmc
     if args.report is not None:
         try:
             report.prepare_dir(args.report)

@@ -48,10 +48,10 @@ def test_robustness_is_the_signed_distance_to_failure(text, env, expected):
     assert search.robustness(_f(text), env) == pytest.approx(expected)
 
 
-def _cli_json(path):
+def _cli_json(path, *extra):
     """One fresh process, as a user runs it: Z3's models can depend on what
     the same process parsed before, a new run of the command cannot."""
-    out = subprocess.run([sys.executable, "-m", "drillsmt", "check", path, "--json"],
+    out = subprocess.run([sys.executable, "-m", "drillsmt", "check", path, "--json", *extra],
                          capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert out.returncode == 1, out.stderr
     [r] = json.loads(out.stdout)["results"]
@@ -62,7 +62,8 @@ def _cli_json(path):
 
 
 def test_search_finds_the_real_crossing_of_the_figure_5_variant():
-    r = _cli_json(FIG5)
+    # without bounded model checking, which finds it first (tests/test_bmc.py)
+    r = _cli_json(FIG5, "--bmc", "0")
     assert r["verdict"] == "refuted"
     cex = r["counterexample"]
     assert cex["genuine"] and cex["classification"] == replay.GENUINE
@@ -78,10 +79,11 @@ def test_search_finds_the_real_crossing_of_the_figure_5_variant():
     # the search shrinks its find towards round numbers
     assert all(len(v) <= 6 for v in cex["state"].values()), cex["state"]
     # deterministic: the same input gives the same report
-    assert _cli_json(FIG5) == r
+    assert _cli_json(FIG5, "--bmc", "0") == r
 
 
-def test_without_search_the_figure_5_variant_is_only_unproved():
+def test_without_search_the_figure_5_variant_is_only_unproved(monkeypatch):
+    monkeypatch.setattr(checker, "BMC_DEPTH", 0)     # and without bounded model checking
     [r] = checker.check_file(FIG5, 10, search=0)
     assert r.verdict is Verdict.UNPROVED
 
