@@ -72,8 +72,11 @@ def test_division_by_zero_reports_the_divisor():
 
 # ----------------------------------------------------------------- loops
 def test_loop_invariant_must_be_preserved():
-    # true initially, implies the postcondition, but not inductive
-    assert check("Real x;", "x >= 1 -> [{x := x - 1;}*@invariant(x >= 0)]x >= 0") == "unproved"
+    # true initially, implies the postcondition, but not inductive: x = 1
+    # reaches -1 in two steps, a real counterexample (bounded model checking
+    # finds it); the safe x := -x keeps x*x = 1 but not the invariant x = 1
+    assert check("Real x;", "x >= 1 -> [{x := x - 1;}*@invariant(x >= 0)]x >= 0") == "refuted"
+    assert check("Real x;", "x = 1 -> [{x := -x;}*@invariant(x = 1)]x*x = 1") == "unproved"
     assert check("Real x;", "x >= 1 -> [{x := x + 1;}*@invariant(x >= 1)]x >= 0") == "proved"
 
 
