@@ -100,13 +100,13 @@ def _text(path, model, r, reach) -> str:
             lines.append("   choices: " + "; ".join(chosen))
         for s in r.steps:
             st = dict(s.state)
-            shown = ", ".join(f"{k} = {st[k]}" for k in sorted(st)
+            shown = ", ".join(f"{k} = {_short(st[k])}" for k in sorted(st)
                               if k in model.state_vars)
             lines.append(f"   iteration {s.iteration}: flow from t = {float(s.start_time):.6g} "
                          f"for {float(s.duration):.6g}: {shown}")
         what = "reaches" if reach is not None else "violates the postcondition at"
         fin = dict(r.final)
-        lines.append(f"   the run {what}: " + ", ".join(f"{k} = {fin[k]}" for k in sorted(fin)
+        lines.append(f"   the run {what}: " + ", ".join(f"{k} = {_short(fin[k])}" for k in sorted(fin)
                                                         if k in model.state_vars))
     for row in r.per_depth:
         extra = f" ({row['note']})" if "note" in row else ""
@@ -116,6 +116,16 @@ def _text(path, model, r, reach) -> str:
     if r.divisors:
         lines.append(f"   (closed forms assume {', '.join(r.divisors)} non-zero)")
     return "\n".join(lines)
+
+
+def _short(s: str) -> str:
+    """A long exact rational as a decimal, for reading (JSON keeps it exact)."""
+    if "/" in s and len(s) > 16 and not s.startswith("["):
+        try:
+            return f"{float(Fraction(s)):.9g}"
+        except (ValueError, ZeroDivisionError):
+            return s
+    return s
 
 
 def _show(v) -> str:

@@ -343,6 +343,26 @@ def _rational(v) -> Fraction:
     return Fraction(s)
 
 
+def _decision_vars(script) -> List[str]:
+    """The solver variables of a decision script, in program order."""
+    out: List[str] = []
+    todo = [script]
+    while todo:
+        sc = todo.pop(0)
+        if sc is None:
+            continue
+        if sc[0] == "seq":
+            todo[:0] = [sc[1], sc[2]]
+        elif sc[0] in ("any", "ode"):
+            out.append(sc[2])
+        elif sc[0] == "choice":
+            out.append(sc[1])
+            todo[:0] = list(sc[2])
+        elif sc[0] == "loop":
+            todo[:0] = list(sc[3])
+    return out
+
+
 def _decisions(script, vals, out):
     if script is None:
         return
@@ -546,6 +566,8 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
     unsat | found | inconclusive and found = (start, decisions, steps, final, how)."""
     level, rounds = 0, 0
     note = ""
+    fixes: Dict[str, Fraction] = {}   # irrational model values pinned to rationals
+    no_fixes = False
     while True:
         if deadline and time.perf_counter() > deadline:
             return "inconclusive", rounds, "time cap reached", None
@@ -557,6 +579,7 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
             else ir.Not(substitute(ctx.post, env))
         hyps = [ctx.assumptions, f, goal] + enc.side
         hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted((pin or {}).items())]
+        hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted(fixes.items())]
         ctx.divisors.update(enc.divisors)
         ctx.exps = ctx.exps or enc.exps > 0
         # runs that divide by zero are no runs: excluding them keeps the
@@ -565,6 +588,15 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
                  for _, d in sorted(_divisors_of(hyps).items())]
         left = timeout if not deadline else max(0.5, min(timeout, deadline - time.perf_counter()))
         res = z3backend.check_valid(tuple(hyps), ir.FalseF(), left)
+        if res.status == "valid" and fixes:
+            # unsat only with the rationalised values: that settles nothing
+            fixes.clear()
+            no_fixes = True
+            note = "no run with rational values near the solver's"
+            if enc.exps and level + 1 < len(TAYLOR_M) and rounds < MAX_ROUNDS:
+                level += 1
+                continue
+            return "inconclusive", rounds, f"candidate not confirmed: {note}", None
         if res.status == "valid":
             return "unsat", rounds, note, None
         if res.status != "invalid" or not res.model:
@@ -578,11 +610,24 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
         _decisions(script, vals, decisions)
         outcome = _try_confirm(ctx.program, start, decisions, ctx.assumptions,
                                None if ctx.reach is not None else ctx.post, ctx.reach)
-        if isinstance(outcome, tuple):
+        if isinstance(outcome, tuple) and outcome[0]:
             ok, how, steps, final, decisions = outcome
-            if ok:
-                return "found", rounds, "", (start, tuple(decisions), tuple(steps), final, how)
-            note = how
+            return "found", rounds, "", (start, tuple(decisions), tuple(steps), final, how)
+        # irrational values (a flow stopped exactly on an event surface) were
+        # read as nearby rationals, which may miss the surface: pin the first
+        # such value, in run order, to its rational (a duration slightly
+        # shorter) and let Z3 choose the rest of the run around it
+        irr = [n for n, v in res.model if v.rational is None]
+        if irr and not no_fixes and rounds < MAX_ROUNDS + 4:
+            order = list(ctx.names) + _decision_vars(script)
+            first = next((n for n in order if n in irr and n not in fixes), None)
+            if first is not None:
+                q = vals[first]
+                fixes[first] = q * (1 - Fraction(1, 10 ** 9)) if first.startswith("dur#") else q
+                note = "an irrational value was pinned to a rational"
+                continue
+        if isinstance(outcome, tuple):
+            note = outcome[1]
         else:                      # a flow left its domain: block that instant
             s = _violation_instant(outcome.ode, outcome.env, outcome.tau)
             new = set()
@@ -591,6 +636,10 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
                 if outcome.tau > 0:
                     new.add(("rel", (s / outcome.tau).limit_denominator(10 ** 6)))
             have = ctx.instants.setdefault(outcome.key, set())
+            if not new - have:
+                # the float solution shows no new instant (a boundary touch
+                # within rounding): require the domain on a finer grid
+                new = {("rel", Fraction(k, 8)) for k in range(1, 8)}
             if new - have and rounds < MAX_ROUNDS:
                 have |= new
                 note = "a flow left its domain mid-flow: that instant is now required"
