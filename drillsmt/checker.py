@@ -2,11 +2,13 @@
 
 Reads a file, elaborates each entry, asks the logic for its goals, asks the
 back end about each obligation, and decides the entry's verdict by the rules
-in ``verdict.Verdict``. ``refuted`` needs an obligation on an exact path
-(no invariant, cut or weakening on it) whose solver model is rational, makes
-every hypothesis true and the goal false in exact arithmetic, and whose
-solved flows keep their domain on the whole interval. Reports and the CLI
-only read the results.
+in ``verdict.Verdict``. ``refuted`` needs a run confirmed rigorously from
+an initial state (a replayed solver model, a search find, or a bounded
+model checking run, ``dynamics.bmc``, tried on entries not proved), or an
+obligation on an exact path (no invariant, cut or weakening on it) whose
+solver model is rational, makes every hypothesis true and the goal false in
+exact arithmetic, and whose solved flows keep their domain on the whole
+interval. Reports and the CLI only read the results.
 """
 
 from __future__ import annotations
