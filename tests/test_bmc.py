@@ -200,3 +200,19 @@ def test_cli_bad_input(args, what):
     p = _cli(*args)
     assert p.returncode == 2
     assert what in p.stderr and "Traceback" not in p.stderr
+
+
+def test_reach_stops_a_flow_inside_it():
+    # the goal lies strictly inside the flow (the domain ends at x = 10):
+    # the witness stops the flow there, as any prefix of a flow is a flow
+    text = _kyx("x = 0 -> [{{x' = 1 & x <= 10}}*] x <= 10")
+    m = _model(text=text)
+    goal = ir.And(ir.Cmp(">=", ir.Var("x"), ir.Number(Fraction(5))),
+                  ir.Cmp("<=", ir.Var("x"), ir.Number(Fraction(51, 10))))
+    r = bmc.run(m, 2, reach=goal)
+    assert r.status == bmc.FOUND and r.depth == 1
+    x = _exact(dict(r.final)["x"])
+    assert 5 <= x <= Fraction(51, 10) and r.steps[0].duration == x
+    # and an unreachable goal gets no witness, said as bounded
+    r = bmc.run(m, 2, reach=ir.Cmp(">", ir.Var("x"), ir.Number(Fraction(10))))
+    assert r.status == bmc.NONE_UP_TO and "not a proof" in r.explanation
