@@ -1,11 +1,12 @@
 """Command line.
 
-    python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--report DIR]
+    python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--bmc K] [--report DIR]
                                            [--certificate FILE]
     python -m drillsmt export PATH... --smt2 DIR
     python -m drillsmt mutate FILE [--timeout S] [--json]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
     python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
+    python -m drillsmt bmc PATH [--depth K] [--reach F] [--assume F] [--params [TOML] [--initial]] [--plot PNG] [--json]
 
 ``check`` proves the entries of .kyx archives and prints a verdict per entry
 (``--json``: one JSON document). ``--report DIR`` also writes, for every
@@ -31,7 +32,10 @@ input could not be read or the folder cannot be written. ``mutate``: 0 the run c
 proved, 2 usage error or unreadable input. ``simulate``: 0 the
 postcondition held in the simulated run, 1 it failed there, 2 usage error or
 unreadable input or parameters. ``fuzz``: 0 no confirmed violation, 1 a
-confirmed violation, 2 usage error or unreadable input. The CLI prints
+confirmed violation, 2 usage error or unreadable input. ``bmc``: 0 no
+counterexample up to K (``--reach``: a witness found), 1 a confirmed
+counterexample (``--reach``: no witness up to K), 2 usage error or
+unreadable input, 3 inconclusive (``drillsmt.bounded``). The CLI prints
 results; it decides nothing.
 """
 
@@ -43,7 +47,7 @@ import os
 import sys
 import time
 
-from . import certificate, checker, fuzzing, mutate, report, simulation
+from . import bounded, certificate, checker, fuzzing, mutate, report, simulation
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -88,7 +92,10 @@ def main(argv=None) -> int:
                         f"(default {checker.SEARCH_SECONDS:g}; 0: no search)")
     c.add_argument("--certificate", metavar="FILE",
                    help="write the obligations of every proved entry as one SMT-LIB script "
-                        "(one push/pop block per obligation, each expected unsat)")
+                        "(one block per obligation, each expected unsat)")
+    c.add_argument("--bmc", type=int, default=checker.BMC_DEPTH, metavar="K",
+                   help="bounded model checking depth on entries not proved "
+                        f"(default {checker.BMC_DEPTH}; 0: none)")
     c.add_argument("--report", metavar="DIR",
                    help="write a Markdown report with plots for each entry not proved, "
                         "and DIR/index.md")
@@ -98,10 +105,13 @@ def main(argv=None) -> int:
     mutate.add_parser(sub)
     simulation.add_parser(sub)
     fuzzing.add_parser(sub)
+    bounded.add_parser(sub)
     args = ap.parse_args(argv)
     # deep inputs (thousands of conjuncts or statements) recurse deeply in
     # the checker and in the writers of reports and certificates
     sys.setrecursionlimit(max(sys.getrecursionlimit(), checker.RECURSION_LIMIT))
+    if args.command == "bmc":
+        return bounded.main(args)
     if args.command == "fuzz":
         return fuzzing.main(args)
     if args.command == "mutate":
@@ -122,6 +132,9 @@ def main(argv=None) -> int:
         ap.error("--jobs must be 0 or more")
     if args.search < 0:
         ap.error("--search must be 0 or more")
+    if args.bmc < 0:
+        ap.error("--bmc must be 0 or more")
+    checker.BMC_DEPTH = args.bmc
     if args.report is not None:
         try:
             report.prepare_dir(args.report)
