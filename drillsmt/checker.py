@@ -103,7 +103,8 @@ def _too_deep(file: str, t0: float, entry: str = "") -> EntryResult:
 
 
 def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEOUT,
-               explain: bool = False, search: float = SEARCH_SECONDS, sanity: bool = True):
+               explain: bool = False, search: float = SEARCH_SECONDS, sanity: bool = True,
+               bmc: bool = True):
     t0 = time.perf_counter()
     with _deep_inputs():
         try:
@@ -121,7 +122,7 @@ def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEO
             t1 = time.perf_counter()
             try:
                 out.append(check_entry(file, text, archive, e, timeout, explain, search,
-                                       sanity))
+                                       sanity, bmc))
             except RecursionError:
                 out.append(_too_deep(file, t1, e.name))
         return out
@@ -129,7 +130,8 @@ def check_text(text: str, file: str = "<string>", timeout: float = DEFAULT_TIMEO
 
 def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
                 timeout: float = DEFAULT_TIMEOUT, explain: bool = False,
-                search: float = SEARCH_SECONDS, sanity: bool = True) -> EntryResult:
+                search: float = SEARCH_SECONDS, sanity: bool = True,
+                bmc: bool = True) -> EntryResult:
     t0 = time.perf_counter()
     try:
         model = elaborate(entry, file, text, archive.shared_definitions)
@@ -169,7 +171,8 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         for ob, res in zip(needed, solve_all(needed, timeout, session)):
             solved[ob.id] = res
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
-                      model.constants, explain, search, lambda: _bounded(model, timeout))
+                      model.constants, explain, search,
+                      (lambda: _bounded(model, timeout)) if bmc else None)
     if sanity and decided.verdict == Verdict.PROVED:
         decided = replace(decided, sanity=_sanity(generator.sites, decided.obligations, timeout,
                                                   session))

@@ -497,7 +497,9 @@ def mutants(path: Optional[str] = None, *, text: Optional[str] = None) -> List[M
 
 # ---------------------------------------------------------------- run
 def _check(text: str, file: str, timeout: float):
-    rs = checker.check_text(text, file, timeout, sanity=False)   # only verdicts are shown
+    # only verdicts are shown, and a mutant that is not proved has failed
+    # either way: neither sanity nor a BMC run would change what is shown
+    rs = checker.check_text(text, file, timeout, sanity=False, bmc=False)
     return max((r.verdict for r in rs), default=Verdict.ERROR), rs
 
 

@@ -392,6 +392,9 @@ def _roles(ob, names: Sequence[str], initial: Sequence[str] = (),
     return roles
 
 
+_FOUND_BY = {"bmc": "bounded model checking of the unrolled program"}
+
+
 def _solver_model(r: EntryResult, res):
     """The solver's model of the failing obligation (the counterexample's
     state is the run's start when a replay refuted the entry)."""
@@ -430,7 +433,15 @@ def entry_markdown(r: EntryResult, plots=(), plot_error: str = "") -> str:
         L += [f"**What this means.** {explain.MEANING[cls]}", ""]
 
     if ob is not None:
-        L += [f"## The failing obligation {ob.id}", ""]
+        if c is not None and c.obligation != ob.id:
+            # the run was found apart from the proof (bounded model checking):
+            # the obligation below is only where the proof failed
+            L += [f"## The first failing obligation of the proof, {ob.id}", "",
+                  f"The counterexample in this report was not found from this obligation's model but by "
+                  f"{_FOUND_BY.get(c.obligation, c.obligation)}; this is where the proof "
+                  f"itself failed.", ""]
+        else:
+            L += [f"## The failing obligation {ob.id}", ""]
         L += [f"- **Rule:** `{ob.rule}`", f"- **Status:** {res.status}"
               + (f" ({res.reason})" if res.reason else ""),
               f"- **Branch taken:** {_code(ob.branch)}"]
