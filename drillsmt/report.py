@@ -437,9 +437,9 @@ def entry_markdown(r: EntryResult, plots=(), plot_error: str = "") -> str:
             # the run was found apart from the proof (bounded model checking):
             # the obligation below is only where the proof failed
             L += [f"## The first failing obligation of the proof, {ob.id}", "",
-                  f"The counterexample in this report was not found from this obligation's model but by "
-                  f"{_FOUND_BY.get(c.obligation, c.obligation)}; this is where the proof "
-                  f"itself failed.", ""]
+                  f"The counterexample in this report was not found from this obligation's "
+                  f"model but by {_FOUND_BY.get(c.obligation, c.obligation)}; this is "
+                  f"where the proof itself failed.", ""]
         else:
             L += [f"## The failing obligation {ob.id}", ""]
         L += [f"- **Rule:** `{ob.rule}`", f"- **Status:** {res.status}"
