@@ -21,7 +21,7 @@ from dataclasses import replace
 from fractions import Fraction
 from typing import Dict, List, Optional, Tuple
 
-from .backends import z3backend
+from .backends import solvers, worker, z3backend
 from .errors import DrillsmtError, KyxSyntaxError, Unsupported
 from .frontend import ir
 from .frontend.elaborate import elaborate
@@ -125,41 +125,54 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
 
 
 class _Pool:
-    """Worker processes for solving (``-j``). Forked after Z3 is loaded, so a
-    worker costs a few milliseconds; queries travel as SMT-LIB text."""
+    """The solver settings of this run and its worker processes
+    (``backends.worker``): every query runs in a worker under a hard time
+    bound (``-j N``: N of them). ``hard = False`` solves in this process
+    (no bound beyond the solvers' own, soft limits)."""
 
     jobs = 1
+    solver = "z3"
+    memory_mb = 0
+    hard = True
     _pool = None
 
     @classmethod
     def get(cls):
-        if cls.jobs <= 1:
+        if not cls.hard:
             return None
         if cls._pool is None:
-            import multiprocessing
             try:
-                cls._pool = multiprocessing.get_context("fork").Pool(cls.jobs)
+                cls._pool = worker.Pool(cls.jobs, cls.memory_mb)
             except (ValueError, OSError):   # no fork on this platform: solve here
-                cls.jobs = 1
+                cls.hard = False
                 return None
         return cls._pool
 
     @classmethod
     def close(cls):
         if cls._pool is not None:
-            cls._pool.terminate()
+            cls._pool.close()
             cls._pool = None
 
 
 def set_jobs(n: int) -> None:
-    """Solve with ``n`` worker processes (1: in this process)."""
+    """Solve with ``n`` worker processes."""
     _Pool.close()
     _Pool.jobs = max(1, n)
 
 
-def _solve_query(args):
-    q, timeout = args
-    return z3backend.solve(q, timeout)
+def configure(solver: str = "z3", memory_mb: int = 0, hard: bool = True) -> None:
+    """Which solver answers (``backends.solvers.CHOICES``), the memory bound
+    per query in MB (0: none), and whether time limits are hard."""
+    _Pool.close()
+    _Pool.solver, _Pool.memory_mb, _Pool.hard = solver, memory_mb, hard
+
+
+def _run(items) -> list:
+    pool = _Pool.get()
+    if pool is None:
+        return [worker.run_item(it) for it in items]
+    return pool.run(items)
 
 
 def solve_all(obligations: List[Obligation], timeout: float, session) -> List[ObligationResult]:
@@ -174,12 +187,7 @@ def solve_all(obligations: List[Obligation], timeout: float, session) -> List[Ob
             out[i] = ObligationResult(ob, q.status, q.seconds, q.reason, solver=q.solver)
         else:
             work.append((i, q))
-    pool = _Pool.get() if len(work) > 8 else None
-    if pool is not None:
-        answers = pool.map(_solve_query, [(q, timeout) for _, q in work],
-                           chunksize=max(1, len(work) // (4 * _Pool.jobs)))
-    else:
-        answers = [z3backend.solve(q, timeout) for _, q in work]
+    answers = _run([("solve", _Pool.solver, q, timeout) for _, q in work])
     for (i, _), r in zip(work, answers):
         ob = obligations[i]
         out[i] = ObligationResult(ob, r.status, r.seconds, r.reason, r.model, solver=r.solver,
@@ -203,10 +211,15 @@ def _infeasible_branches(goals, timeout: float, session) -> Dict[str, Obligation
         prefix = ob.hypotheses[:ob.path]
         groups.setdefault(tuple(map(id, prefix)), []).append(ob)
     out: Dict[str, ObligationResult] = {}
+    asked = []
     for obs in groups.values():
         if len(obs) < 3:            # not worth an extra query
             continue
-        unsat, seconds = z3backend.contradictory(obs[0].hypotheses[:obs[0].path], timeout, session)
+        q = session.query(obs[0].hypotheses[:obs[0].path], ir.FalseF())
+        if not isinstance(q, z3backend.SolverResult):
+            asked.append((obs, q))
+    answers = _run([("contradictory", "z3", q, timeout) for _, q in asked])
+    for (obs, _), (unsat, seconds) in zip(asked, answers):
         if not unsat:
             continue
         why = f"infeasible branch: its path condition is contradictory (one query for " \
@@ -274,6 +287,14 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     for n in notes:
         counts[n] = counts.get(n, 0) + 1
     notes = [n if k == 1 else f"{n} ({k} times)" for n, k in counts.items()]
+    clash = [r for r in results if r.reason.startswith(solvers.DISAGREE)]
+    if clash:
+        # a solver is wrong somewhere: nothing about this entry can be trusted
+        c = clash[0]
+        return EntryResult(file, name, Verdict.ERROR, seconds,
+                           f"error: {c.obligation.id} {c.obligation.rule} on "
+                           f"{c.obligation.branch}: {c.reason}", tuple(results), None,
+                           tuple(notes))
     live = [r for r in results if r.used]
     # An AnyOf that failed keeps every option's results as "used": the
     # verdict then looks at all of them.

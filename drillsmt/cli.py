@@ -1,7 +1,9 @@
 """Command line.
 
     python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--report DIR]
+                       [--solver z3|cvc5|yices|portfolio] [--memory MB]
     python -m drillsmt export PATH... --smt2 DIR
+    python -m drillsmt bench [--corpus DIR] [-n N] [--timeout S] [--out DIR]
     python -m drillsmt mutate FILE [--timeout S] [--json]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
     python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
@@ -22,7 +24,8 @@ encodings/parameters.toml (``drillsmt.simulation``).
 Exit codes of ``check``: 0 every entry proved; 1 some entry refuted or
 unproved; 2 usage error, a file that could not be read, or a report folder
 that cannot be written (``--report``); 3 otherwise (unknown or
-unsupported, none refuted); 130 interrupted. ``export``: 0 written, 2 an
+unsupported, none refuted); 130 interrupted (the entries decided before
+are still printed). ``export``: 0 written, 2 an
 input could not be read or the folder cannot be written. ``mutate``: 0 the run completed
 (surviving mutants are findings, not errors), 1 the original model is not
 proved, 2 usage error or unreadable input. ``simulate``: 0 the
@@ -40,7 +43,8 @@ import os
 import sys
 import time
 
-from . import checker, fuzzing, mutate, report, simulation
+from . import bench, checker, fuzzing, mutate, report, simulation
+from .backends import solvers
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -83,6 +87,11 @@ def main(argv=None) -> int:
     c.add_argument("--search", type=float, default=checker.SEARCH_SECONDS, metavar="SECONDS",
                    help="cap on the falsification search per entry that is not proved "
                         f"(default {checker.SEARCH_SECONDS:g}; 0: no search)")
+    c.add_argument("--solver", choices=solvers.CHOICES, default="z3",
+                   help="who decides the obligations (portfolio: all available ones, "
+                        "every disagreement an error; default z3)")
+    c.add_argument("--memory", type=int, default=0, metavar="MB",
+                   help="memory bound per solver process in MB (default: none)")
     c.add_argument("--report", metavar="DIR",
                    help="write a Markdown report with plots for each entry not proved, "
                         "and DIR/index.md")
@@ -92,7 +101,10 @@ def main(argv=None) -> int:
     mutate.add_parser(sub)
     simulation.add_parser(sub)
     fuzzing.add_parser(sub)
+    bench.add_parser(sub)
     args = ap.parse_args(argv)
+    if args.command == "bench":
+        return bench.main(args)
     if args.command == "fuzz":
         return fuzzing.main(args)
     if args.command == "mutate":
@@ -119,7 +131,18 @@ def main(argv=None) -> int:
         except report.ReportError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
             return EXIT_ERROR
+    if args.memory < 0:
+        ap.error("--memory must be 0 or more")
+    if args.solver != "portfolio" and solvers.missing(args.solver):
+        print(f"drillsmt: error: solver {args.solver}: {solvers.missing(args.solver)}",
+              file=sys.stderr)
+        return EXIT_ERROR
+    if args.solver == "portfolio":
+        for n in solvers.NAMES:
+            if solvers.missing(n):
+                print(f"drillsmt: portfolio without {n}: {solvers.missing(n)}", file=sys.stderr)
     explain = args.report is not None
+    checker.configure(args.solver, args.memory)
     checker.set_jobs(args.jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
     results = []
@@ -132,7 +155,14 @@ def main(argv=None) -> int:
                 for r in file_results:
                     print(report.entry_text(r, args.verbose), flush=True)
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        # what was decided before the interrupt, then the documented code
+        checker.set_jobs(1)
+        if args.json:
+            print(report.results_json(results))
+        elif results:
+            print(report.summary_text(results, time.perf_counter() - t0))
+        print(f"interrupted: {len(results)} entr{'y' if len(results) == 1 else 'ies'} "
+              f"decided before it", file=sys.stderr)
         return 130
     except BrokenPipeError:       # output piped into head & co.: stop quietly
         sys.stderr.close()

@@ -141,9 +141,17 @@ def check_valid(hypotheses, goal: ir.Formula, timeout_s: float = 10.0,
 def contradictory(hypotheses, timeout_s: float, session: Session) -> Tuple[bool, float]:
     """Are the hypotheses unsatisfiable (so that any goal follows)? Only an
     unsat answer counts; anything else is "no". Returns (answer, seconds)."""
-    t0 = time.perf_counter()
     q = session.query(hypotheses, ir.FalseF())
-    if isinstance(q, SolverResult) or any(t.quantified or t.uninterpreted for t in q.hypotheses):
+    if isinstance(q, SolverResult):
+        return False, 0.0
+    return contradictory_query(q, timeout_s)
+
+
+def contradictory_query(q: Query, timeout_s: float) -> Tuple[bool, float]:
+    """``contradictory`` for a Query whose goal is ignored (picklable, so
+    that it can run in a worker process)."""
+    t0 = time.perf_counter()
+    if any(t.quantified or t.uninterpreted for t in q.hypotheses):
         return False, time.perf_counter() - t0
     s = _solver(False, False, timeout_s, _PROVE)
     s.add(*_assertions(list(q.hypotheses), None)[0])

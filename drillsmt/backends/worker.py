@@ -1,0 +1,186 @@
+"""Solver calls under a hard time bound and an optional memory bound.
+
+Z3's and cvc5's own time limits are soft on nonlinear queries: a query can
+run far past them (cvc5 past ``tlimit-per``, nlsat inside one long
+resultant). Queries therefore run in worker processes forked once, after
+the solvers are loaded (a few milliseconds), and queries travel in
+batches as SMT-LIB text, so that an obligation of ~1 ms costs about the
+same as in-process. The parent watches each query: when one runs
+``GRACE`` seconds past its limit the worker is killed (SIGKILL), the query
+is ``unknown`` with reason "timeout", a fresh worker is forked and the rest
+of the batch goes on. A worker that dies otherwise (memory limit, a solver
+crash) loses only its current query, likewise "unknown". With
+``memory_mb`` each worker's address space may grow by that much and no
+more (and Z3 is told the same bound).
+
+This module must never produce an answer of its own: a result is what the
+solver said in the worker, or "unknown" with the reason it was stopped.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from multiprocessing import connection
+from typing import List, Optional
+
+from . import solvers, yicesbackend, z3backend
+from .z3backend import SolverResult
+
+GRACE = 1.0          # seconds past a query's limit before its worker is killed
+
+
+def _vm_bytes() -> int:
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError):
+        return 0
+
+
+def _bound_memory(memory_mb: int) -> None:
+    import resource
+    import z3
+    z3.set_param("memory_max_size", memory_mb)
+    yicesbackend.MEMORY_MB = memory_mb
+    limit = _vm_bytes() + memory_mb * 1024 * 1024
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
+def run_item(item):
+    """Solve one item in this process: ("solve", solver, Query, timeout) or
+    ("contradictory", "z3", Query, timeout)."""
+    kind, name, q, timeout = item
+    try:
+        if kind == "contradictory":
+            return z3backend.contradictory_query(q, timeout)
+        return solvers.solve(name, q, timeout)
+    except MemoryError:
+        return _stopped(item, "out of memory", 0.0)
+    except Exception as e:       # a solver's exception is no answer
+        return _stopped(item, f"{name} failed: {type(e).__name__}: {e}"[:300], 0.0)
+
+
+def _stopped(item, reason: str, seconds: float):
+    kind, name = item[0], item[1]
+    if kind == "contradictory":
+        return False, seconds
+    return SolverResult("unknown", seconds, reason, solver=name)
+
+
+def _serve(conn, memory_mb: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # the parent handles Ctrl-C
+    if memory_mb:
+        _bound_memory(memory_mb)
+    while True:
+        try:
+            batch = conn.recv()
+        except (EOFError, OSError):
+            return
+        for i, item in batch:
+            conn.send((i, run_item(item)))
+
+
+class _Worker:
+    def __init__(self, memory_mb: int):
+        import multiprocessing
+        ctx = multiprocessing.get_context("fork")
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_serve, args=(child, memory_mb), daemon=True)
+        self.proc.start()
+        child.close()
+        self.todo: list = []          # [(index, item)] sent, not answered, in order
+        self.started = 0.0            # when the worker began todo[0]
+
+    def send(self, batch):
+        self.todo = list(batch)
+        self.started = time.perf_counter()
+        self.conn.send(self.todo)
+
+    def kill(self):
+        try:
+            self.proc.kill()
+        except (OSError, AttributeError):
+            pass
+        self.proc.join(5)
+        self.conn.close()
+
+
+class Pool:
+    """``jobs`` workers; ``run(items)`` returns one result per item, in order."""
+
+    def __init__(self, jobs: int = 1, memory_mb: int = 0):
+        self.jobs = max(1, jobs)
+        self.memory_mb = memory_mb
+        self.workers: List[Optional[_Worker]] = [None] * self.jobs
+        self.stops = 0                # workers killed at a time limit (for tests, reports)
+
+    def _worker(self, k: int) -> _Worker:
+        if self.workers[k] is None:
+            self.workers[k] = _Worker(self.memory_mb)
+        return self.workers[k]
+
+    def close(self):
+        for k, w in enumerate(self.workers):
+            if w is not None:
+                w.kill()
+                self.workers[k] = None
+
+    def run(self, items) -> list:
+        out: list = [None] * len(items)
+        indexed = list(enumerate(items))
+        # contiguous slices: neighbouring obligations share hypotheses, which
+        # a batch pickles once and a worker parses once
+        n = min(self.jobs, len(indexed)) or 1
+        size = -(-len(indexed) // n)
+        busy = {}
+        for k in range(n):
+            part = indexed[k * size:(k + 1) * size]
+            if part:
+                w = self._worker(k)
+                w.send(part)
+                busy[k] = w
+        while busy:
+            now = time.perf_counter()
+            deadline = min(w.started + w.todo[0][1][3] + GRACE for w in busy.values())
+            ready = connection.wait([w.conn for w in busy.values()], max(0.0, deadline - now))
+            now = time.perf_counter()
+            for k, w in list(busy.items()):
+                if w.conn in ready:
+                    try:
+                        while w.conn.poll():
+                            i, res = w.conn.recv()
+                            out[i] = res
+                            w.todo.pop(0)
+                            w.started = time.perf_counter()
+                    except (EOFError, OSError):
+                        self._lost(k, w, out, "died")
+                elif now >= w.started + w.todo[0][1][3] + GRACE:
+                    self.stops += 1
+                    self._lost(k, w, out, "timeout")
+                current = self.workers[k]
+                if current is None or not current.todo:
+                    del busy[k]
+                else:
+                    busy[k] = current
+        return out
+
+    def _lost(self, k: int, w: _Worker, out: list, why: str):
+        """Worker ``w`` was killed or died on its current query: that query
+        is unknown; the rest of its batch goes to a fresh worker."""
+        i, item = w.todo[0]
+        seconds = time.perf_counter() - w.started
+        w.kill()
+        code = w.proc.exitcode
+        if why == "timeout":
+            reason = "timeout"
+        elif self.memory_mb:
+            reason = f"solver process died (exit {code}): memory limit of {self.memory_mb} MB?"
+        else:
+            reason = f"solver process died (exit {code})"
+        out[i] = _stopped(item, reason, seconds)
+        self.workers[k] = None
+        rest, w.todo = w.todo[1:], []
+        if rest:
+            self._worker(k).send(rest)
