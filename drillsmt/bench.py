@@ -56,6 +56,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="hard limit per query (default 2)")
     p.add_argument("--out", default=RESULTS, metavar="DIR",
                    help="where the tables and the plot go (default benchmarks/results)")
+    p.add_argument("--models", nargs="+", metavar="FILE",
+                   help="model archives to time (default: encodings/*.kyx)")
     p.add_argument("--no-floor", action="store_true",
                    help="skip timing check all against the import floor")
     p.add_argument("--no-plot", action="store_true", help="no PNG")
@@ -151,13 +153,23 @@ def expectations(folder: str) -> Dict[str, str]:
     def named(line):
         ns = re.findall(r"`([^`]+\.kyx)`", line)
         return [f for f in files if any(f == n or f.endswith("-" + n) for n in ns)]
+    # bullets ("- ..." with their continuation lines), whitespace normalised
+    bullets: List[str] = []
+    for line in text.splitlines():
+        if line.lstrip().startswith("- "):
+            bullets.append(line.strip()[2:])
+        elif line.strip() and bullets and line.startswith(" "):
+            bullets[-1] += " " + line.strip()
+        else:
+            bullets.append("")
+    bullets = [" ".join(b.split()) for b in bullets if b]
     out: Dict[str, str] = {}
     catch_all = False
-    for line in text.splitlines():
+    for line in bullets:
         if "NOT valid" in line:
             for f in named(line):
                 out[f] = "invalid"
-    for line in text.splitlines():
+    for line in bullets:
         if "every entry is valid" in line:
             for f in named(line):
                 out.setdefault(f, "valid")
@@ -168,14 +180,16 @@ def expectations(folder: str) -> Dict[str, str]:
     return out
 
 
-def scoreboard(folder: str, timeout: float) -> dict:
-    """Verdict counts per file of ``folder`` and contradictions with its
-    SOURCES.md."""
+def scoreboard(folder: str, timeout: float, only=None) -> dict:
+    """Verdict counts per file of ``folder`` (``only``: just these file
+    names) and contradictions with its SOURCES.md."""
     expect = expectations(folder)
     rows, flags = [], []
     failing: Dict[str, int] = {}
     for f in sorted(glob.glob(os.path.join(folder, "*.kyx"))):
         name = os.path.basename(f)
+        if only is not None and name not in only:
+            continue
         t0 = time.perf_counter()
         rs = checker.check_file(f, timeout)
         counts = {v: 0 for v in VERDICTS}
@@ -258,8 +272,8 @@ def run(args) -> int:
     pool = worker.Pool(1)
     rows = []
     try:
-        sets = [(f, args.repeats, "model") for f in sorted(glob.glob(os.path.join(ENCODINGS,
-                                                                                  "*.kyx")))]
+        models = args.models or sorted(glob.glob(os.path.join(ENCODINGS, "*.kyx")))
+        sets = [(f, args.repeats, "model") for f in models]
         if args.corpus:
             sets += [(f, 1, "corpus") for f in sorted(glob.glob(os.path.join(args.corpus,
                                                                              "*.kyx")))]
@@ -373,6 +387,10 @@ def main(args) -> int:
     if args.timeout <= 0:
         print("drillsmt: error: --timeout must be positive", file=sys.stderr)
         return 2
+    for m in args.models or []:
+        if not os.path.isfile(m):
+            print(f"drillsmt: error: {m}: no such file", file=sys.stderr)
+            return 2
     if args.corpus and not os.path.isdir(args.corpus):
         print(f"drillsmt: error: {args.corpus}: not a directory", file=sys.stderr)
         return 2

@@ -169,6 +169,7 @@ def main(argv=None) -> int:
         return 0
     finally:
         checker.set_jobs(1)
+        checker.configure()       # back to the defaults for whoever calls main next
     written = None
     if args.report is not None:
         try:

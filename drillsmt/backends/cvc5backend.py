@@ -21,21 +21,38 @@ from .z3backend import Query, SolverResult
 
 SEED = 0
 
-try:
-    import cvc5 as _cvc5
-    VERSION = getattr(_cvc5, "__version__", "?")
-    MISSING = ""
-except ImportError as e:          # optional: the registry says so, nothing crashes
-    _cvc5 = None
-    VERSION = ""
-    MISSING = f"cvc5 is not installed (pip install cvc5): {e}"
+_cvc5 = None
+_LOADED: dict = {}
 
-NAME = f"cvc5 {VERSION}"
+
+def _load():
+    """Import cvc5 on first use (``check`` with Z3 never pays for it)."""
+    global _cvc5
+    if not _LOADED:
+        try:
+            import cvc5
+            _cvc5 = cvc5
+            _LOADED.update(version=getattr(cvc5, "__version__", "?"), missing="")
+        except ImportError as e:      # optional: the registry says so, nothing crashes
+            _LOADED.update(version="", missing=f"cvc5 is not installed (pip install cvc5): {e}")
+    return _cvc5
+
+
+def missing() -> str:
+    """Why cvc5 cannot run here ("" if it can)."""
+    _load()
+    return _LOADED["missing"]
+
+
+def version() -> str:
+    _load()
+    return _LOADED["version"]
 
 
 def solve(q: Query, timeout_s: float) -> SolverResult:
-    if _cvc5 is None:
-        return SolverResult("unknown", 0.0, f"unsupported: {MISSING}", solver="cvc5")
+    if missing():
+        return SolverResult("unknown", 0.0, f"unsupported: {missing()}", solver="cvc5")
+    NAME = f"cvc5 {version()}"
     t0 = time.perf_counter()
     text, consts, divisors = script.build(q, [])
     tm = _cvc5.TermManager()

@@ -33,7 +33,7 @@ _SOLVE = {"z3": z3backend.solve, "cvc5": cvc5backend.solve, "yices": yicesbacken
 
 def missing(name: str) -> str:
     """Why solver ``name`` cannot run here ("" if it can)."""
-    return {"z3": "", "cvc5": cvc5backend.MISSING, "yices": yicesbackend.MISSING}[name]
+    return {"z3": lambda: "", "cvc5": cvc5backend.missing, "yices": yicesbackend.missing}[name]()
 
 
 def available() -> List[str]:
@@ -41,8 +41,8 @@ def available() -> List[str]:
 
 
 def versions() -> Dict[str, str]:
-    return {"z3": z3backend.VERSION, "cvc5": cvc5backend.VERSION,
-            "yices": yicesbackend.VERSION}
+    return {"z3": z3backend.VERSION, "cvc5": cvc5backend.version(),
+            "yices": yicesbackend.version()}
 
 
 def seeds() -> Dict[str, int]:
