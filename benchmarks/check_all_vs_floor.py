@@ -6,7 +6,11 @@ side in one run, N times each (default 7); the script prints the median wall
 and CPU seconds of each and the ratio of the medians. The machine is shared
 and noisy, so only the ratio of interleaved runs means anything.
 
-Usage:  python benchmarks/check_all_vs_floor.py [-n N] [--json FILE]
+``--against DIR`` also times ``check all`` of another checkout (DIR, run
+with PYTHONPATH=DIR) in the same interleaving: before and after a change,
+side by side.
+
+Usage:  python benchmarks/check_all_vs_floor.py [-n N] [--json FILE] [--against DIR]
 """
 
 from __future__ import annotations
@@ -27,10 +31,11 @@ COMMANDS = {
 }
 
 
-def run_once(cmd) -> tuple[float, float]:
+def run_once(cmd, root=ROOT) -> tuple[float, float]:
     t0 = time.perf_counter()
     before = os.times()
-    p = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    env = dict(os.environ, PYTHONPATH=root)
+    p = subprocess.run(cmd, cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     after = os.times()
     wall = time.perf_counter() - t0
     if p.returncode != 0:
@@ -44,23 +49,33 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=7, help="runs of each command (default 7)")
     ap.add_argument("--json", metavar="FILE", help="also write the numbers as JSON")
+    ap.add_argument("--against", metavar="DIR", help="another checkout to time beside this one")
     args = ap.parse_args()
-    samples = {k: [] for k in COMMANDS}
+    commands = {k: (c, ROOT) for k, c in COMMANDS.items()}
+    if args.against:
+        commands["check all (other)"] = (COMMANDS["check all"], os.path.abspath(args.against))
+    samples = {k: [] for k in commands}
     run_once(COMMANDS["check all"])            # warm the file cache
     for _ in range(args.n):
-        for name, cmd in COMMANDS.items():   # interleaved: same noise for both
-            samples[name].append(run_once(cmd))
+        for name, (cmd, root) in commands.items():   # interleaved: same noise for all
+            samples[name].append(run_once(cmd, root))
     out = {}
     for name, xs in samples.items():
         out[name] = {"wall_median": statistics.median(w for w, _ in xs),
                      "cpu_median": statistics.median(c for _, c in xs),
                      "wall_all": [round(w, 4) for w, _ in xs]}
-        print(f"{name:10s} wall median {out[name]['wall_median']:.3f} s   "
+        print(f"{name:17s} wall median {out[name]['wall_median']:.3f} s   "
               f"cpu median {out[name]['cpu_median']:.3f} s   ({args.n} runs)")
     rw = out["check all"]["wall_median"] / out["floor"]["wall_median"]
     rc = out["check all"]["cpu_median"] / out["floor"]["cpu_median"]
     out["ratio_wall"], out["ratio_cpu"] = rw, rc
     print(f"ratio check all / floor: wall {rw:.2f}x, cpu {rc:.2f}x   (goal: within 2x)")
+    if args.against:
+        o = out["check all (other)"]
+        out["ratio_to_other_wall"] = out["check all"]["wall_median"] / o["wall_median"]
+        out["ratio_to_other_cpu"] = out["check all"]["cpu_median"] / o["cpu_median"]
+        print(f"this checkout / {args.against}: wall {out['ratio_to_other_wall']:.3f}x, "
+              f"cpu {out['ratio_to_other_cpu']:.3f}x")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

@@ -110,12 +110,13 @@ def time_queries(queries, names: List[str], repeats: int, timeout: float, pool) 
 
 
 def disagreements(rows, names) -> List[str]:
-    """Obligations where one solver says valid and another gives an exact
-    countermodel (``invalid``; ``invalid~`` divides by zero or is approximate)."""
+    """Obligations where one solver says valid (unsat) and another finds a
+    model of the same query (``invalid``, or ``invalid~`` for a model that
+    divides by zero or uses stand-ins: still a model)."""
     bad = []
     for r in rows:
         said = {n: r["times"][n]["answer"] for n in names}
-        if "valid" in said.values() and "invalid" in said.values():
+        if "valid" in said.values() and {"invalid", "invalid~"} & set(said.values()):
             bad.append(f"{r['file']} {r['entry']} {r['id']}: {said}")
     return bad
 
@@ -350,7 +351,7 @@ def _markdown(doc, names, rows) -> List[str]:
                 f"{t[n]['seconds']:.2f} ({t[n]['valid']}/{t[n]['invalid']}/{t[n]['unknown']})"
                 for n in names) + " |")
         md.append("")
-    md += ["Disagreements (one solver valid, another an exact countermodel): "
+    md += ["Disagreements (unsat for one solver, a model of the same query from another): "
            + (str(len(doc["disagreements"])) if doc["disagreements"] else "none"), ""]
     md += [f"- {b}" for b in doc["disagreements"]]
     f = doc["check_all_vs_floor"]

@@ -60,8 +60,8 @@ def test_irrational_values_stay_inexact():
 @needs_cvc5
 @needs_yices
 def test_all_solvers_agree_on_the_models():
-    """Every obligation of models 1-3 on z3, cvc5 and yices: no obligation
-    is valid for one and has an exact countermodel for another (model 4,
+    """Every obligation of models 1-3 on z3, cvc5 and yices: no query is
+    unsat for one solver and has a model for another (model 4,
     where cvc5 takes seconds, is compared by ``bench``)."""
     qs = []
     for m in sorted(ENCODINGS.glob("[123]-*.kyx")):
@@ -76,8 +76,7 @@ def test_all_solvers_agree_on_the_models():
     for k, (entry, oid, _, _) in enumerate(qs):
         said = {n: res[3 * k + j] for j, n in enumerate(solvers.NAMES)}
         status = {n: r.status for n, r in said.items()}
-        exact_invalid = [n for n, r in said.items() if r.status == "invalid" and not r.approximate]
-        if "valid" in status.values() and exact_invalid:
+        if "valid" in status.values() and "invalid" in status.values():
             clashes.append((entry, oid, status))
         decided_by_all += all(s in ("valid", "invalid") for s in status.values())
     assert not clashes, clashes
@@ -90,9 +89,11 @@ def test_combine_takes_the_first_definite_answer_and_flags_clashes():
     bad = z3backend.SolverResult("invalid", 0.1, "", (), False, "yices")
     rough = z3backend.SolverResult("invalid", 0.1, "divisor x", (), True, "yices")
     assert solvers.combine([("cvc5", u), ("z3", v)], 0.2).status == "valid"
-    assert solvers.combine([("cvc5", u), ("yices", rough), ("z3", v)], 0.2).status == "valid"
-    r = solvers.combine([("z3", v), ("yices", bad)], 0.2)
-    assert r.status == "unknown" and r.reason.startswith(solvers.DISAGREE)
+    r = solvers.combine([("cvc5", u), ("yices", rough)], 0.2)
+    assert r.status == "invalid" and r.approximate and r.solver == "portfolio: yices"
+    for other in (bad, rough):      # any model of the same query contradicts unsat
+        r = solvers.combine([("z3", v), ("yices", other)], 0.2)
+        assert r.status == "unknown" and r.reason.startswith(solvers.DISAGREE)
     assert solvers.combine([("cvc5", u)], 0.2).status == "unknown"
 
 

@@ -62,18 +62,14 @@ def combine(answers: List[Tuple[str, SolverResult]], seconds: float) -> SolverRe
     """One result from several solvers' answers, in the order they came.
     The first definite answer counts; a valid/invalid clash is reported."""
     valid = [n for n, r in answers if r.status == "valid"]
-    invalid = [(n, r) for n, r in answers if r.status == "invalid"]
-    # a countermodel that divides by zero or uses stand-ins is no claim
-    # that the goal fails: it clashes with "valid" only when it is exact
-    clash = [n for n, r in invalid if not r.approximate]
-    if valid and clash:
+    # every solver got the same SMT-LIB query: unsat from one and a model
+    # from another (even one that divides by zero or uses stand-ins: it is
+    # still a model of that query) means one of them is wrong
+    if valid and any(r.status == "invalid" for _, r in answers):
         said = ", ".join(f"{n} {r.status}" for n, r in answers)
         return SolverResult("unknown", seconds, f"{DISAGREE}: {said}", solver="portfolio")
     for n, r in answers:
         if r.status in ("valid", "invalid"):
-            if r.status == "invalid" and valid:
-                # valid elsewhere, and this model is only approximate
-                continue
             return SolverResult(r.status, seconds, r.reason, r.model, r.approximate,
                                 f"portfolio: {r.solver}")
     reasons = "; ".join(f"{n}: {r.reason}" for n, r in answers)

@@ -19,6 +19,7 @@ solver said in the worker, or "unknown" with the reason it was stopped.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import time
@@ -88,7 +89,13 @@ class _Worker:
         ctx = multiprocessing.get_context("fork")
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_serve, args=(child, memory_mb), daemon=True)
-        self.proc.start()
+        # the child's garbage collector would touch (and so copy) every page
+        # of the parent's objects: freeze them for the fork
+        gc.freeze()
+        try:
+            self.proc.start()
+        finally:
+            gc.unfreeze()
         child.close()
         self.todo: list = []          # [(index, item)] sent, not answered, in order
         self.started = 0.0            # when the worker began todo[0]
