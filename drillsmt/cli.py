@@ -31,7 +31,10 @@ input could not be read or the folder cannot be written. ``mutate``: 0 the run c
 proved, 2 usage error or unreadable input. ``simulate``: 0 the
 postcondition held in the simulated run, 1 it failed there, 2 usage error or
 unreadable input or parameters. ``fuzz``: 0 no confirmed violation, 1 a
-confirmed violation, 2 usage error or unreadable input. The CLI prints
+confirmed violation, 2 usage error or unreadable input. ``check --solver S``
+with S not installed: 2 with the reason (``portfolio`` goes on without
+it). ``bench``: 0 done, 1 solvers disagree or a verdict contradicts the
+corpus's SOURCES.md, 2 usage error (``drillsmt.bench``). The CLI prints
 results; it decides nothing.
 """
 
@@ -170,6 +173,9 @@ def main(argv=None) -> int:
     finally:
         checker.set_jobs(1)
         checker.configure()       # back to the defaults for whoever calls main next
+    for r in results:
+        if solvers.DISAGREE in r.message:     # loudly: a solver is wrong
+            print(f"drillsmt: {r.file}: {r.entry}: {r.message}", file=sys.stderr)
     written = None
     if args.report is not None:
         try:
