@@ -144,3 +144,23 @@ def test_ctrl_c_stops_cleanly_and_prints_what_was_decided(tmp_path):
     assert p.returncode == 130, out + err
     assert "Traceback" not in err and "interrupted: 1 entry decided" in err
     assert "total: 1 entries: 1 proved" in out
+
+
+def test_portfolio_keeps_the_answers_of_the_others_when_one_overruns(monkeypatch):
+    """A solver that ignores its limit holds up neither the portfolio's
+    answer nor the next query (its worker retires and is replaced)."""
+    def stuck(q, timeout_s):
+        time.sleep(1000)
+    monkeypatch.setitem(solvers._SOLVE, "cvc5", stuck)
+    monkeypatch.setattr(solvers, "available", lambda: ["z3", "cvc5"])
+    pool = worker.Pool(1)
+    try:
+        q = _query(["x >= 1"], "x^2 >= 1")
+        t0 = time.perf_counter()
+        out = pool.run([("solve", "portfolio", q, 0.5), ("solve", "z3", q, 0.5)])
+        wall = time.perf_counter() - t0
+    finally:
+        pool.close()
+    assert out[0].status == "valid" and out[0].solver.startswith("portfolio: z3")
+    assert out[1].status == "valid" and pool.stops == 0
+    assert wall < 0.5 + worker.GRACE, wall

@@ -2,12 +2,15 @@
 
 ``solve(name, query, timeout)`` asks one solver (``z3``, ``cvc5``,
 ``yices``) or all available ones (``portfolio``) in this process. The
-portfolio runs them side by side (threads; Z3 and cvc5 leave Python's lock
-while they search, Yices is a child process) and waits for all of them,
-each within the time limit, so that every disagreement is seen: one
-solver's "valid" proves the obligation, but "valid" from one and "invalid"
-from another is a ``disagreement`` result, which the checker turns into
-an error, never into "proved" (status "unknown", reason ``DISAGREE``).
+portfolio runs them side by side, one thread each (Z3 leaves Python's lock
+while it searches, Yices is a child process), and waits for each up to the
+time limit (plus ``_SLACK``), so that every disagreement among those that
+answer is seen: one solver's "valid" proves the obligation, but "valid"
+from one and a model from another is a disagreement, which the checker
+turns into an error, never into "proved" (status "unknown", reason
+``DISAGREE``). A solver still running then (cvc5 overruns its own limit at
+times) counts as a timeout; its thread cannot be stopped, so the worker
+process holding it retires after answering (``ABANDONED``).
 
 This module must never make a status up: every status it returns is one
 solver's answer, or "unknown".
@@ -78,7 +81,15 @@ def combine(answers: List[Tuple[str, SolverResult]], seconds: float) -> SolverRe
                         solver="portfolio")
 
 
+# Set when a portfolio query left a solver thread running past its limit
+# (cvc5 ignores its own limit at times): the answers of the others stand,
+# and the worker process that holds the stray thread retires (``worker``).
+ABANDONED = False
+_SLACK = 0.25       # seconds past the limit before a solver's thread is left behind
+
+
 def portfolio(q: Query, timeout_s: float) -> SolverResult:
+    global ABANDONED
     t0 = time.perf_counter()
     names = available()
     order: List[Tuple[str, SolverResult]] = []
@@ -91,10 +102,19 @@ def portfolio(q: Query, timeout_s: float) -> SolverResult:
             r = SolverResult("unknown", 0.0, f"{n} failed: {type(e).__name__}: {e}", solver=n)
         with lock:
             order.append((n, r))
-    threads = [threading.Thread(target=run, args=(n,), daemon=True) for n in names[1:]]
+    # every solver in its own thread (Z3's context is used by its thread
+    # alone), so that one that overruns its limit holds up no other
+    threads = [threading.Thread(target=run, args=(n,), daemon=True) for n in names]
     for t in threads:
         t.start()
-    run(names[0])          # z3 in this thread: its context is not shared
+    deadline = t0 + timeout_s + _SLACK
     for t in threads:
-        t.join()
-    return combine(order, time.perf_counter() - t0)
+        t.join(max(0.0, deadline - time.perf_counter()))
+    with lock:
+        got = list(order)
+    done = {n for n, _ in got}
+    late = [n for n in names if n not in done]
+    if late:
+        ABANDONED = True
+        got += [(n, SolverResult("unknown", timeout_s, "timeout", solver=n)) for n in late]
+    return combine(got, time.perf_counter() - t0)

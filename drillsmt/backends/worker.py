@@ -30,6 +30,7 @@ from . import solvers, yicesbackend, z3backend
 from .z3backend import SolverResult
 
 GRACE = 1.0          # seconds past a query's limit before its worker is killed
+_RETIRE = ("retire", None)   # a worker's last message when it must be replaced
 
 
 def _vm_bytes() -> int:
@@ -81,6 +82,11 @@ def _serve(conn, memory_mb: int) -> None:
             return
         for i, item in batch:
             conn.send((i, run_item(item)))
+            if solvers.ABANDONED:
+                # a solver thread is still running here: start afresh
+                conn.send(_RETIRE)
+                conn.close()
+                os._exit(0)
 
 
 class _Worker:
@@ -157,7 +163,11 @@ class Pool:
                 if w.conn in ready:
                     try:
                         while w.conn.poll():
-                            i, res = w.conn.recv()
+                            msg = w.conn.recv()
+                            if msg == _RETIRE:
+                                self._retire(k, w)
+                                break
+                            i, res = msg
                             out[i] = res
                             w.todo.pop(0)
                             w.started = time.perf_counter()
@@ -172,6 +182,15 @@ class Pool:
                 else:
                     busy[k] = current
         return out
+
+    def _retire(self, k: int, w: _Worker):
+        """Worker ``w`` answered and left (a stray solver thread); the rest
+        of its batch goes to a fresh worker."""
+        w.kill()
+        self.workers[k] = None
+        rest, w.todo = w.todo, []
+        if rest:
+            self._worker(k).send(rest)
 
     def _lost(self, k: int, w: _Worker, out: list, why: str):
         """Worker ``w`` was killed or died on its current query: that query
