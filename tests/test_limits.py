@@ -159,8 +159,13 @@ def test_portfolio_keeps_the_answers_of_the_others_when_one_overruns(monkeypatch
         t0 = time.perf_counter()
         out = pool.run([("solve", "portfolio", q, 0.5), ("solve", "z3", q, 0.5)])
         wall = time.perf_counter() - t0
+        # the last query of a batch leaves the worker retiring: the next batch
+        # goes to a fresh one
+        last = pool.run([("solve", "portfolio", q, 0.5)])
+        again = pool.run([("solve", "z3", q, 0.5)])
     finally:
         pool.close()
     assert out[0].status == "valid" and out[0].solver.startswith("portfolio: z3")
     assert out[1].status == "valid" and pool.stops == 0
+    assert last[0].status == again[0].status == "valid"
     assert wall < 0.5 + worker.GRACE, wall

@@ -130,9 +130,24 @@ class Pool:
         self.stops = 0                # workers killed at a time limit (for tests, reports)
 
     def _worker(self, k: int) -> _Worker:
-        if self.workers[k] is None:
-            self.workers[k] = _Worker(self.memory_mb)
-        return self.workers[k]
+        w = self.workers[k]
+        if w is not None and not w.proc.is_alive():    # retired after the last batch
+            w.kill()
+            w = None
+        if w is None:
+            w = self.workers[k] = _Worker(self.memory_mb)
+        return w
+
+    def _send(self, k: int, part) -> _Worker:
+        w = self._worker(k)
+        try:
+            w.send(part)
+        except OSError:           # it left between the check and the send
+            w.kill()
+            self.workers[k] = None
+            w = self._worker(k)
+            w.send(part)
+        return w
 
     def close(self):
         for k, w in enumerate(self.workers):
@@ -151,9 +166,7 @@ class Pool:
         for k in range(n):
             part = indexed[k * size:(k + 1) * size]
             if part:
-                w = self._worker(k)
-                w.send(part)
-                busy[k] = w
+                busy[k] = self._send(k, part)
         while busy:
             now = time.perf_counter()
             deadline = min(w.started + w.todo[0][1][3] + GRACE for w in busy.values())
@@ -190,7 +203,7 @@ class Pool:
         self.workers[k] = None
         rest, w.todo = w.todo, []
         if rest:
-            self._worker(k).send(rest)
+            self._send(k, rest)
 
     def _lost(self, k: int, w: _Worker, out: list, why: str):
         """Worker ``w`` was killed or died on its current query: that query
@@ -209,4 +222,4 @@ class Pool:
         self.workers[k] = None
         rest, w.todo = w.todo[1:], []
         if rest:
-            self._worker(k).send(rest)
+            self._send(k, rest)
