@@ -1,8 +1,9 @@
 """Command line.
 
     python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--bmc K] [--report DIR]
-                                           [--certificate FILE]
+                       [--certificate FILE] [--solver z3|cvc5|yices|portfolio] [--memory MB]
     python -m drillsmt export PATH... --smt2 DIR
+    python -m drillsmt bench [--corpus DIR] [-n N] [--timeout S] [--out DIR]
     python -m drillsmt mutate FILE [--timeout S] [--json]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
     python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
@@ -25,9 +26,11 @@ encodings/parameters.toml (``drillsmt.simulation``).
 
 Exit codes of ``check``: 0 every entry proved; 1 some entry refuted or
 unproved; 2 usage error, a file that could not be read, or a report folder
-or certificate file that cannot be written (``--report``, ``--certificate``); 3 otherwise (unknown or
-unsupported, none refuted); 130 interrupted. ``export``: 0 written, 2 an
-input could not be read or the folder cannot be written. ``mutate``: 0 the run completed
+or certificate file that cannot be written (``--report``,
+``--certificate``); 3 otherwise (unknown or unsupported, none refuted); 130
+interrupted (the entries decided before are still printed). ``export``: 0
+written, 2 an input could not be read or the folder cannot be written.
+``mutate``: 0 the run completed
 (surviving mutants are findings, not errors), 1 the original model is not
 proved, 2 usage error or unreadable input. ``simulate``: 0 the
 postcondition held in the simulated run, 1 it failed there, 2 usage error or
@@ -35,7 +38,10 @@ unreadable input or parameters. ``fuzz``: 0 no confirmed violation, 1 a
 confirmed violation, 2 usage error or unreadable input. ``bmc``: 0 no
 counterexample up to K (``--reach``: a witness found), 1 a confirmed
 counterexample (``--reach``: no witness up to K), 2 usage error or
-unreadable input, 3 inconclusive (``drillsmt.bounded``). The CLI prints
+unreadable input, 3 inconclusive (``drillsmt.bounded``). ``check --solver S``
+with S not installed: 2 with the reason (``portfolio`` goes on without
+it). ``bench``: 0 done, 1 solvers disagree or a verdict contradicts the
+corpus's SOURCES.md, 2 usage error (``drillsmt.bench``). The CLI prints
 results; it decides nothing.
 """
 
@@ -47,7 +53,8 @@ import os
 import sys
 import time
 
-from . import bounded, certificate, checker, fuzzing, mutate, report, simulation
+from . import bench, bounded, certificate, checker, fuzzing, mutate, report, simulation
+from .backends import solvers
 from .verdict import EXIT_ERROR, exit_code
 
 ENCODINGS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "encodings")
@@ -96,6 +103,11 @@ def main(argv=None) -> int:
     c.add_argument("--bmc", type=int, default=checker.BMC_DEPTH, metavar="K",
                    help="bounded model checking depth on entries not proved "
                         f"(default {checker.BMC_DEPTH}; 0: none)")
+    c.add_argument("--solver", choices=solvers.CHOICES, default="z3",
+                   help="who decides the obligations (portfolio: all available ones, "
+                        "every disagreement an error; default z3)")
+    c.add_argument("--memory", type=int, default=0, metavar="MB",
+                   help="memory bound per solver process in MB (default: none)")
     c.add_argument("--report", metavar="DIR",
                    help="write a Markdown report with plots for each entry not proved, "
                         "and DIR/index.md")
@@ -106,12 +118,15 @@ def main(argv=None) -> int:
     simulation.add_parser(sub)
     fuzzing.add_parser(sub)
     bounded.add_parser(sub)
+    bench.add_parser(sub)
     args = ap.parse_args(argv)
     # deep inputs (thousands of conjuncts or statements) recurse deeply in
     # the checker and in the writers of reports and certificates
     sys.setrecursionlimit(max(sys.getrecursionlimit(), checker.RECURSION_LIMIT))
     if args.command == "bmc":
         return bounded.main(args)
+    if args.command == "bench":
+        return bench.main(args)
     if args.command == "fuzz":
         return fuzzing.main(args)
     if args.command == "mutate":
@@ -147,7 +162,18 @@ def main(argv=None) -> int:
         except certificate.CertificateError as e:
             print(f"drillsmt: error: {e}", file=sys.stderr)
             return EXIT_ERROR
+    if args.memory < 0:
+        ap.error("--memory must be 0 or more")
+    if args.solver != "portfolio" and solvers.missing(args.solver):
+        print(f"drillsmt: error: solver {args.solver}: {solvers.missing(args.solver)}",
+              file=sys.stderr)
+        return EXIT_ERROR
+    if args.solver == "portfolio":
+        for n in solvers.NAMES:
+            if solvers.missing(n):
+                print(f"drillsmt: portfolio without {n}: {solvers.missing(n)}", file=sys.stderr)
     explain = args.report is not None
+    checker.configure(args.solver, args.memory)
     checker.set_jobs(args.jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
     results = []
@@ -160,13 +186,24 @@ def main(argv=None) -> int:
                 for r in file_results:
                     print(report.entry_text(r, args.verbose), flush=True)
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        # what was decided before the interrupt, then the documented code
+        checker.set_jobs(1)
+        if args.json:
+            print(report.results_json(results))
+        elif results:
+            print(report.summary_text(results, time.perf_counter() - t0))
+        print(f"interrupted: {len(results)} entr{'y' if len(results) == 1 else 'ies'} "
+              f"decided before it", file=sys.stderr)
         return 130
     except BrokenPipeError:       # output piped into head & co.: stop quietly
         sys.stderr.close()
         return 0
     finally:
         checker.set_jobs(1)
+        checker.configure()       # back to the defaults for whoever calls main next
+    for r in results:
+        if solvers.DISAGREE in r.message:     # loudly: a solver is wrong
+            print(f"drillsmt: {r.file}: {r.entry}: {r.message}", file=sys.stderr)
     written = None
     if args.report is not None:
         try:
