@@ -103,10 +103,11 @@ def test_memory_option_keeps_proofs():
 
 
 def _strip(doc):
-    for r in doc["results"]:
-        r.pop("seconds")
-        for o in r["obligations"]:
-            o.pop("seconds")
+    """Everything but the times: every key naming seconds, at any depth."""
+    if isinstance(doc, dict):
+        return {k: _strip(v) for k, v in doc.items() if "seconds" not in k}
+    if isinstance(doc, list):
+        return [_strip(v) for v in doc]
     return doc
 
 
