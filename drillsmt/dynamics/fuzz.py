@@ -445,8 +445,8 @@ SHRINK_SECONDS = 30.0       # and a wall-clock safety net
 
 def _shrink(check, params, best):
     """A batch find made readable, as Hypothesis would: each parameter of
-    the start (a drawn value, or a repaired value's distance from its
-    boundary) in turn replaced by the simplest nearby number (0, integers,
+    the run (a drawn value, a repaired value's distance from its boundary,
+    a ``:= *`` value) in turn replaced by the simplest nearby number (0, integers,
     halves, quarters, tenths) for which ``check`` still gives a confirmed
     violation. Every accepted step is re-confirmed rigorously, so shrinking
     can cost a find readability but never soundness."""
@@ -543,9 +543,16 @@ def batch_campaign(model, lanes: int = DEFAULT_LANES, seed: int = DEFAULT_SEED,
 
         def check(params, lane=int(lane), decisions=decisions):
             v = init.rebuild(params, lane)
-            got = _confirmed_run(program, assumptions, post, v, decisions, depth)
+            # the `:= *` values are shrunk too; durations are not (most stop
+            # at an event, which moves with the state)
+            ds = [("any", d[1], float(params[("any", k)])) if ("any", k) in params else d
+                  for k, d in enumerate(decisions)]
+            got = _confirmed_run(program, assumptions, post, v, ds, depth)
             return None if got is None else (v,) + got
-        found = _shrink(check, init.parameters(int(lane)), (vals,) + got)
+        params = dict(init.parameters(int(lane)))
+        params.update({("any", k): Fraction(d[2]) for k, d in enumerate(decisions)
+                       if d[0] == "any"})
+        found = _shrink(check, params, (vals,) + got)
         break
     base = dict(file=file, entry=model.name, examples=int(init.started.sum()), drawn=lanes,
                 steps=r.steps, seconds=time.perf_counter() - t0, seed=seed, artefacts=artefacts,
