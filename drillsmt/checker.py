@@ -243,8 +243,12 @@ class _Pool:
         if not cls.hard:
             return None
         if cls._pool is None:
+            # a portfolio gives each solver workers of its own (items are
+            # queued solver by solver): they run side by side, and one that
+            # overruns its limit is killed alone, the others' answers kept
+            k = len(solvers.available()) if cls.solver == "portfolio" else 1
             try:
-                cls._pool = worker.Pool(cls.jobs, cls.memory_mb)
+                cls._pool = worker.Pool(cls.jobs * max(1, k), cls.memory_mb)
             except (ValueError, OSError):   # no fork on this platform: solve here
                 cls.hard = False
                 return None
@@ -277,6 +281,23 @@ def _run(items) -> list:
     return pool.run(items)
 
 
+def _solve_queries(queries, timeout: float) -> list:
+    """One result per query from the configured solver. A portfolio in
+    worker processes asks every available solver each query as items of
+    their own, then combines the answers per query in the solvers' fixed
+    order (so that the same input gives the same report; all answers are
+    awaited anyway, to see every disagreement)."""
+    if _Pool.solver != "portfolio" or _Pool.get() is None:
+        return _run([("solve", _Pool.solver, q, timeout) for q in queries])
+    names = solvers.available()
+    flat = _run([("solve", n, q, timeout) for n in names for q in queries])
+    out = []
+    for i in range(len(queries)):
+        got = [(n, flat[k * len(queries) + i]) for k, n in enumerate(names)]
+        out.append(solvers.combine(got, max(r.seconds for _, r in got)))
+    return out
+
+
 def solve_all(obligations: List[Obligation], timeout: float, session) -> List[ObligationResult]:
     out: List[Optional[ObligationResult]] = [None] * len(obligations)
     work = []
@@ -289,7 +310,7 @@ def solve_all(obligations: List[Obligation], timeout: float, session) -> List[Ob
             out[i] = ObligationResult(ob, q.status, q.seconds, q.reason, solver=q.solver)
         else:
             work.append((i, q))
-    answers = _run([("solve", _Pool.solver, q, timeout) for _, q in work])
+    answers = _solve_queries([q for _, q in work], timeout)
     for (i, _), r in zip(work, answers):
         ob = obligations[i]
         out[i] = ObligationResult(ob, r.status, r.seconds, r.reason, r.model, solver=r.solver,

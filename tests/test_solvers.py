@@ -127,3 +127,21 @@ def test_missing_solver_is_a_message_not_a_crash(monkeypatch, capsys):
     assert "portfolio without cvc5" in capsys.readouterr().err
     r = solvers.solve("cvc5", query([], "x = x"), 1)
     assert r.status == "unknown" and "not installed" in r.reason
+
+
+@pytest.mark.skipif(bool(cvc5backend.missing()), reason="needs a slow solver: cvc5")
+def test_portfolio_keeps_z3s_answers_where_cvc5_overruns():
+    """On model 4 cvc5 overruns its limit on some obligations. Each solver
+    has workers of its own, so killing cvc5's does not lose z3's "valid":
+    the model stays proved (it was unproved when the portfolio's threads
+    shared one worker, killed with all its answers)."""
+    import json
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, "-m", "drillsmt", "check",
+                        str(ENCODINGS / "4-time-triggered.kyx"), "--solver", "portfolio",
+                        "--timeout", "2", "--json"], capture_output=True, text=True, timeout=300,
+                       cwd=str(ENCODINGS.parent))
+    [r] = json.loads(p.stdout)["results"]
+    assert p.returncode == 0 and r["verdict"] == "proved", p.stderr
+    assert any(o["solver"].startswith("portfolio") for o in r["obligations"])
