@@ -401,19 +401,6 @@ def _is_zero(t: ir.Term) -> bool:
     return isinstance(t, ir.Number) and t.value == 0
 
 
-def _atom(c: ir.Cmp) -> Tuple[ir.Term, str]:
-    """p and rel with c equivalent to ``p rel 0``, rel in > >= = !=."""
-    if c.op in (">", ">="):
-        return ir.BinOp("-", c.left, c.right), c.op
-    if c.op in ("<", "<="):
-        return ir.BinOp("-", c.right, c.left), {"<": ">", "<=": ">="}[c.op]
-    return ir.BinOp("-", c.left, c.right), c.op
-
-
-def _is_zero(t: ir.Term) -> bool:
-    return isinstance(t, ir.Number) and t.value == 0
-
-
 def _runs(f: Optional[ir.Formula], fl: _Flow, depth: int) -> Optional[ir.Formula]:
     """A sufficient condition, at the start, for ``f`` to hold on some
     [0, e] with e > 0 (the right-hand side defined at the start, so that a
