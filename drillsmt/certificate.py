@@ -33,7 +33,6 @@ absent or whole. This module decides nothing.
 from __future__ import annotations
 
 import os
-import tempfile
 from typing import List, Tuple
 
 from dataclasses import replace
@@ -131,20 +130,9 @@ def certificate_text(results: List[EntryResult]) -> Tuple[str, int]:
 def write_certificate(results: List[EntryResult], path: str) -> int:
     """Write the certificate atomically; return the number of obligations."""
     text, count = certificate_text(results)
-    folder = os.path.dirname(os.path.abspath(path))
+    from .report import atomic_write
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-cert-", dir=folder)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        atomic_write(path, text.encode("utf-8"))
     except OSError as e:
         raise CertificateError(f"{path}: cannot write: {e.strerror or e}") from None
     return count

@@ -250,7 +250,7 @@ class ReportError(Exception):
     """The report folder cannot be written (the CLI exits 2)."""
 
 
-def _atomic_write(path: str, data: bytes) -> None:
+def atomic_write(path: str, data: bytes) -> None:
     """Write ``data`` to ``path`` via a temporary file in the same folder
     and a rename: ``path`` is either the old file or the whole new one."""
     folder = os.path.dirname(path) or "."
@@ -276,7 +276,7 @@ def prepare_dir(directory: str) -> None:
                           f"not a folder")
     try:
         os.makedirs(directory, exist_ok=True)
-        _atomic_write(os.path.join(directory, ".drillsmt-write-test"), b"")
+        atomic_write(os.path.join(directory, ".drillsmt-write-test"), b"")
         os.unlink(os.path.join(directory, ".drillsmt-write-test"))
     except OSError as e:
         raise ReportError(f"cannot write the report to {directory}: "
@@ -315,7 +315,7 @@ def write_reports(results: Sequence[EntryResult], directory: str) -> List[str]:
             if r.verdict != Verdict.PROVED:
                 written += write_entry_report(r, directory, base)
         index = os.path.join(directory, "index.md")
-        _atomic_write(index, index_markdown(results, names).encode("utf-8"))
+        atomic_write(index, index_markdown(results, names).encode("utf-8"))
         written.append(index)
     except OSError as e:
         raise ReportError(f"cannot write the report to {directory}: "
@@ -332,7 +332,7 @@ def write_entry_report(r: EntryResult, directory: str, base: str) -> List[str]:
         try:
             for key, title, caption, png in _plots(r):
                 name = f"{base}--{key}.png"
-                _atomic_write(os.path.join(directory, name), png)
+                atomic_write(os.path.join(directory, name), png)
                 written.append(os.path.join(directory, name))
                 plots.append((title, name, caption))
         except OSError:
@@ -341,7 +341,7 @@ def write_entry_report(r: EntryResult, directory: str, base: str) -> List[str]:
             plot_error = f"{type(e).__name__}: {e}"
     md = entry_markdown(r, plots, plot_error)
     path = os.path.join(directory, base + ".md")
-    _atomic_write(path, md.encode("utf-8"))
+    atomic_write(path, md.encode("utf-8"))
     return [path] + written
 
 

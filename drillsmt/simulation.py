@@ -157,7 +157,7 @@ def plot(model, trace, path: str) -> None:
     import io
     from matplotlib.figure import Figure
     import numpy as np
-    from .report import _atomic_write
+    from .report import atomic_write
 
     _, program, post = problem_parts(model.problem)
     consts = set(model.constants)
@@ -194,7 +194,7 @@ def plot(model, trace, path: str) -> None:
                  f"({trace.iterations} iterations)", fontsize=10)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    _atomic_write(path, buf.getvalue())
+    atomic_write(path, buf.getvalue())
 
 
 def main(args) -> int:
