@@ -387,6 +387,8 @@ def _run(a, env, src: Given):
     elif isinstance(a, ir.Choice):
         alts = _flatten(a)
         (k,) = src.choice(len(alts), a, env)
+        if not 1 <= k <= len(alts):          # alts[-1] would run another alternative
+            raise _Fail("a choice outside the program's alternatives")
         _run(alts[k - 1], env, src)
     elif isinstance(a, ir.ODE):
         d = src._next("ode")
