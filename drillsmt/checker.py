@@ -333,8 +333,8 @@ def _once(fn):
 
 
 def _bounded(model, options: opts.Options):
-    """Bounded model checking (dynamics.bmc, ``options.bmc_depth`` loop
-    iterations) on an entry that is not proved and whose solver models
+    """Bounded model checking (dynamics.bmc, iterative deepening to at most
+    ``options.bmc_depth`` loop iterations within ``options.bmc_queries``) on an entry that is not proved and whose solver models
     replayed to no real run. Returns (counterexample, message) for a run
     confirmed from an initial state, else (None, note): what BMC could say,
     never a proof."""
@@ -346,7 +346,7 @@ def _bounded(model, options: opts.Options):
             warnings.simplefilter("ignore", RuntimeWarning)
             r = bmc.run(model, options.bmc_depth,
                         timeout=min(options.timeout, options.bmc_timeout),
-                        seconds=options.bmc_seconds)
+                        seconds=options.bmc_seconds, queries=options.bmc_queries)
     except Unsupported as e:
         return None, f"bmc: not run ({e.construct})"
     except Exception as e:    # BMC is a search: a bug in it must not change a verdict

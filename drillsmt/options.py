@@ -30,8 +30,9 @@ RECURSION_LIMIT = 20_000
 # check
 DEFAULT_TIMEOUT = 10.0    # seconds per obligation
 SEARCH_SECONDS = 20.0     # per entry: a safety cap on the search (its budget counts runs)
-BMC_DEPTH = 2             # loop iterations tried by check on entries not proved (0: no BMC)
-BMC_SECONDS = 6.0         # per entry, a cap
+BMC_DEPTH = 10            # cap on the loop iterations check deepens to on entries not proved (0: no BMC)
+BMC_QUERIES = 24          # per entry: Z3 queries of the iterative deepening (a counted budget)
+BMC_SECONDS = 6.0         # per entry, only a safety cap
 BMC_TIMEOUT = 2.0         # per query over symbolic constants (then pinned constants)
 REPLAY_SECONDS = 5.0      # per replay: a safety net (sympy can take long on a hard flow)
 REPLAY_BUDGET = 15.0      # per entry, likewise: normal replays take milliseconds
@@ -66,9 +67,10 @@ class Options:
 
     ``timeout``: solver seconds per obligation. ``search``: cap in seconds on
     the falsification search per entry not proved (0: none). ``bmc_depth``:
-    loop iterations of bounded model checking on entries not proved (0:
-    none), each entry capped at ``bmc_seconds`` and each query at
-    ``bmc_timeout``. ``replay_seconds`` / ``replay_budget``: per replay and
+    cap on the loop iterations of bounded model checking on entries not
+    proved (0: none): the depth grows from 0 while ``bmc_queries`` Z3
+    queries last (a counted budget), each entry capped at ``bmc_seconds``
+    (a safety net) and each query at ``bmc_timeout``. ``replay_seconds`` / ``replay_budget``: per replay and
     per entry. ``explain``: replays may integrate flows numerically (for a
     report; never refutes). ``sanity``: vacuity diagnostics on proved
     entries. ``solver``: one of ``SOLVER_CHOICES``; ``memory_mb``: bound per
@@ -86,6 +88,7 @@ class Options:
     timeout: float = DEFAULT_TIMEOUT
     search: float = SEARCH_SECONDS
     bmc_depth: int = BMC_DEPTH
+    bmc_queries: int = BMC_QUERIES
     bmc_seconds: float = BMC_SECONDS
     bmc_timeout: float = BMC_TIMEOUT
     replay_seconds: float = REPLAY_SECONDS

@@ -148,3 +148,50 @@ def test_a_program_that_is_not_a_loop_cannot_stop_in_its_initial_state():
     assert j1.verdict is Verdict.REFUTED and e1.verdict is Verdict.REFUTED
     assert f1.verdict is not Verdict.REFUTED
     assert f1.counterexample is None or f1.counterexample.classification != replay.STEP
+
+
+# The only initial state is x = 12345/7; one step from it breaks the bound.
+# From a loop step's invariant state far away (x = 0) perturbation alone
+# cannot hit that one value; a start from a model of the assumptions does.
+NARROW = """
+ArchiveEntry "narrow start"
+ProgramVariables Real x; End.
+Problem x = 12345/7 -> [{x := x + 1;}*] x <= 12345/7 End.
+End.
+"""
+
+
+def _step_of(text):
+    from drillsmt.frontend.elaborate import elaborate
+    from drillsmt.frontend.parser import parse_archive
+    from drillsmt.logic.obligations import flatten
+    from drillsmt.logic.rules import ObligationGenerator
+    archive = parse_archive(text, "<n>")
+    model = elaborate(archive.entries[0], "<n>", text, archive.shared_definitions)
+    obs = flatten(ObligationGenerator(model).generate())
+    step = next(o for o in obs if o.rule == "loop step" and o.replay is not None
+                and o.replay.assumptions is not None)
+    return model, step
+
+
+def test_the_search_also_starts_from_an_initial_state():
+    from drillsmt.results import Value
+    model, step = _step_of(NARROW)
+    [(x, sym)] = step.replay.start
+    far = ((sym, Value.of(Fraction(0))),)
+    cand = search.falsify(step, far, model.constants, 200)
+    assert cand is not None
+    assert dict(cand)[sym].rational == Fraction(12345, 7)
+    rep = replay.replay(step, cand, model.constants)
+    assert rep.classification == replay.GENUINE and checker.witnessed(rep.witness)
+
+
+def test_the_initial_start_is_only_a_proposal():
+    """A safe model stays unrefuted however the search starts: every
+    proposal goes through the rigorous replay."""
+    safe = NARROW.replace("x := x + 1", "x := x - 1")
+    model, step = _step_of(safe)
+    [(x, sym)] = step.replay.start
+    from drillsmt.results import Value
+    cand = search.falsify(step, ((sym, Value.of(Fraction(0))),), model.constants, 200)
+    assert cand is None

@@ -48,8 +48,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="write the obligations of every proved entry as one SMT-LIB script "
                         "(one block per obligation, each expected unsat)")
     c.add_argument("--bmc", type=int, default=opts.BMC_DEPTH, metavar="K",
-                   help="bounded model checking depth on entries not proved "
-                        f"(default {opts.BMC_DEPTH}; 0: none)")
+                   help="cap on the bounded model checking depth on entries not proved: "
+                        f"the depth grows from 0 while {opts.BMC_QUERIES} Z3 queries last "
+                        f"(default cap {opts.BMC_DEPTH}; 0: none)")
     c.add_argument("--solver", choices=opts.SOLVER_CHOICES, default="z3",
                    help="who decides the obligations (portfolio: all available ones, "
                         "every disagreement an error; default z3)")

@@ -474,6 +474,12 @@ class _Ctx:
         self.instants: Dict[tuple, set] = {}
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = False           # some flow has an exponential solution
+        self.queries = 0            # Z3 queries asked so far (the counted budget)
+        self.budget = 0             # at most this many (0: no limit)
+
+    @property
+    def spent(self) -> bool:
+        return bool(self.budget) and self.queries >= self.budget
 
 
 def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
@@ -487,6 +493,8 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
     while True:
         if deadline and time.perf_counter() > deadline:
             return "inconclusive", rounds, "time cap reached", None
+        if ctx.spent:
+            return "inconclusive", rounds, f"query budget ({ctx.budget} Z3 queries) spent", None
         rounds += 1
         enc = _Encoder(j, ctx.depth, ctx.instants, TAYLOR_M[level])
         env0 = {x: ir.Var(x) for x in ctx.names}
@@ -503,6 +511,7 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
         hyps += [ir.Cmp("!=", d, ir.Number(Fraction(0)))
                  for _, d in sorted(_divisors_of(hyps).items())]
         left = timeout if not deadline else max(0.5, min(timeout, deadline - time.perf_counter()))
+        ctx.queries += 1
         res = z3backend.check_valid(tuple(hyps), ir.FalseF(), left)
         if res.status == "valid" and fixes:
             # unsat only with the rationalised values: that settles nothing
@@ -570,11 +579,16 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
 
 def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         timeout: float = QUERY_TIMEOUT, seconds: float = 0.0, min_depth: int = 0,
-        pin: bool = True) -> BmcResult:
+        pin: bool = True, queries: int = 0) -> BmcResult:
     """Search for a run of depth ``min_depth`` .. ``depth`` that violates the
-    postcondition (``reach`` None) or ends in ``reach``. ``seconds``: an
-    overall cap (0: none); ``timeout``: per query over symbolic constants;
-    ``pin``: where that query is not decided, try ``pin_schedule``."""
+    postcondition (``reach`` None) or ends in ``reach``: iterative
+    deepening, each depth asked in turn while the budget lasts.
+    ``queries``: the counted budget, Z3 queries in all (refinements and
+    pinned retries included; 0: none), so that how deep a run gets does not
+    depend on the machine's speed where the queries are decided quickly;
+    ``seconds``: an overall cap (0: none), only a safety net; ``timeout``:
+    per query over symbolic constants; ``pin``: where that query is not
+    decided, try ``pin_schedule``."""
     t0 = time.perf_counter()
     deadline = t0 + seconds if seconds else 0.0
     parts = problem_parts(model.problem)
@@ -589,6 +603,7 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
                    | free_symbols(assumptions) | free_symbols(post)
                    | (free_symbols(reach) if reach is not None else set()))
     ctx = _Ctx(model, program, assumptions, post, reach, depth, names, timeout)
+    ctx.budget = max(0, queries)
     if not any(isinstance(n, ir.Loop) for n in nodes(program)):
         depth = min_depth = 0       # without a loop every depth is the same query
     per_depth: List[dict] = []
@@ -603,7 +618,7 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         # hard; polynomial queries that Z3 cannot settle stay as hard pinned
         if status == "inconclusive" and pin and ctx.exps:
             for p in pin_schedule(model.constants):
-                if deadline and time.perf_counter() > deadline:
+                if (deadline and time.perf_counter() > deadline) or ctx.spent:
                     break
                 st2, r2, n2, found = _attempt(ctx, j, p, min(timeout, PIN_TIMEOUT), deadline)
                 row["pinned_tries"] = row.get("pinned_tries", 0) + 1
@@ -635,6 +650,11 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         elif status != "unsat" and not open_note:
             open_note = f"depth {j}: {note}"
         if deadline and time.perf_counter() > deadline:
+            open_note = open_note or f"the time cap ({seconds:g} s) was reached at depth {j}"
+            break
+        if ctx.spent:
+            open_note = open_note or (f"the budget of {ctx.budget} Z3 queries was spent at "
+                                      f"depth {j}")
             break
     last = per_depth[-1]["depth"] if per_depth else depth
     if settled == depth:

@@ -133,6 +133,65 @@ def _simplify(found: Dict[str, float], names, score) -> Dict[str, float]:
     return cur
 
 
+def _initial_base(ob: Obligation, base: Dict[str, float], names) -> Optional[Dict[str, float]]:
+    """A second place to start from: the solver's model with the start
+    state replaced by one that satisfies the Problem's assumptions (a Z3
+    model of them over the branch's start symbols), or None. A loop step's
+    model is an invariant state, often no initial state, and every run that
+    refutes must start in one."""
+    rec = ob.replay
+    from ..backends import z3backend
+    from ..frontend.walk import substitute
+    init = substitute(rec.assumptions, {x: ir.Var(sym) for x, sym in rec.start})
+    try:
+        res = z3backend.check_valid((init,), ir.FalseF(), 1.0)
+    except Exception:           # advice: a failure here loses a start, nothing else
+        return None
+    if res.status != "invalid" or res.approximate or not res.model:
+        return None
+    out = dict(base)
+    changed = False
+    for n, v in res.model:
+        if n in out and v.rational is not None and float(v.rational) != out[n]:
+            out[n] = float(v.rational)
+            changed = True
+    return out if changed else None
+
+
+def _evolve(base, score, names, rng, evaluations: int, deadline: float):
+    """The (1+1) evolution strategy from ``base``: a point whose score is
+    positive (a failing run from an initial state), or None."""
+    best_s = score(base)
+    best = dict(base)
+    sigma = 1.0
+    since = 0                   # evaluations since the last improvement
+    start, start_s = dict(best), best_s
+    for _ in range(evaluations):
+        if best_s > 0 or time.perf_counter() > deadline:
+            break
+        if since > RESTART:     # stuck in a local optimum: start again from the model
+            best, best_s, sigma, since = dict(start), start_s, 1.0, 0
+        since += 1
+        cand = dict(best)
+        k = max(1, int(rng.expovariate(1 / 2)))     # change a few values at a time
+        for n in rng.sample(names, min(k, len(names))):
+            x = cand[n]
+            u = rng.random()
+            if u < 0.15:            # snap to a simple rational: equalities, readable values
+                cand[n] = float(Fraction(x).limit_denominator(rng.choice((1, 2, 10, 100, 1000))))
+            elif x == 0 or u < 0.25:
+                cand[n] = x + rng.gauss(0, sigma) * max(abs(x), 1.0)
+            else:
+                cand[n] = x * math.exp(rng.gauss(0, sigma))
+        s = score(cand)
+        if s > best_s:
+            best, best_s, since = cand, s, 0
+            sigma = min(sigma * 1.5, 3.0)
+        else:
+            sigma = max(sigma * 0.98, 0.02)
+    return best if best_s > 0 else None
+
+
 def falsify(ob: Obligation, model, constants, evaluations: int = 500, seed: int = SEED,
             seconds: float = 5.0, horizon: float = 10.0) -> Optional[tuple]:
     """A model (name -> Value, rationals) near ``model`` whose float run of
@@ -167,39 +226,16 @@ def falsify(ob: Obligation, model, constants, evaluations: int = 500, seed: int 
 
     try:
         with np.errstate(all="ignore"):
-            best_s = _score(ob, base, constants, horizon)
+            first = _score(ob, base, constants, horizon)
     except (NotSimulable, NotRigorous, ValueError, ZeroDivisionError, OverflowError, TypeError):
         return None             # no fast flow for this branch (no closed form): no search
-    best = dict(base)
-    if best_s != best_s:
-        best_s = -5 * PENALTY
-    sigma = 1.0
-    since = 0                   # evaluations since the last improvement
-    start, start_s = dict(best), best_s
-    for _ in range(evaluations):
-        if best_s > 0 or time.perf_counter() > deadline:
-            break
-        if since > RESTART:     # stuck in a local optimum: start again from the model
-            best, best_s, sigma, since = dict(start), start_s, 1.0, 0
-        since += 1
-        cand = dict(best)
-        k = max(1, int(rng.expovariate(1 / 2)))     # change a few values at a time
-        for n in rng.sample(names, min(k, len(names))):
-            x = cand[n]
-            u = rng.random()
-            if u < 0.15:            # snap to a simple rational: equalities, readable values
-                cand[n] = float(Fraction(x).limit_denominator(rng.choice((1, 2, 10, 100, 1000))))
-            elif x == 0 or u < 0.25:
-                cand[n] = x + rng.gauss(0, sigma) * max(abs(x), 1.0)
-            else:
-                cand[n] = x * math.exp(rng.gauss(0, sigma))
-        s = score(cand)
-        if s > best_s:
-            best, best_s, since = cand, s, 0
-            sigma = min(sigma * 1.5, 3.0)
-        else:
-            sigma = max(sigma * 0.98, 0.02)
-    if best_s <= 0:
+    best = _evolve(base, score, names, rng, evaluations, deadline)
+    if best is None and first == first and -2 * PENALTY <= first <= -PENALTY:
+        # the model's start is no initial state: start again from one
+        again = _initial_base(ob, base, names)
+        if again is not None and time.perf_counter() < deadline:
+            best = _evolve(again, score, names, rng, evaluations, deadline)
+    if best is None:
         return None
     best = _simplify(best, names, score)
     # rationals with small denominators: readable, and exact for the replay
