@@ -25,6 +25,7 @@ def _expected(path) -> str:
     return m.group(1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", NEAR, ids=[p.name for p in NEAR])
 def test_near_miss_archive_gets_its_hand_verdict(path):
     want = _expected(path)
@@ -76,3 +77,79 @@ def test_deepening_never_refutes_a_safe_loop():
     safe = COUNTER3.replace("x <= 2", "x != -1")
     [r] = checker.check_text(safe, options=options.Options(bmc_depth=6, search=0))
     assert r.verdict is Verdict.UNPROVED, r.message
+
+
+# ------------------------------------------------ 2. case splits on divisors
+def _model(text):
+    from drillsmt.frontend.elaborate import elaborate
+    from drillsmt.frontend.parser import parse_archive
+    a = parse_archive(text, "<m>")
+    return elaborate(a.entries[0], "<m>", text, a.shared_definitions)
+
+
+def test_closed_form_cases_split_on_the_rate():
+    import sympy
+    from drillsmt.dynamics.closedform import TIME, solve_cases
+    c, x, v, k = sympy.symbols("c x v k", real=True)
+    cases, covered = solve_cases({"x": c * x + 1}, ["x"])
+    assert covered and len(cases) == 2
+    zero = cases[1]
+    assert zero.zero == (("c", 0),) and sympy.expand(zero.solution["x"] - (x + TIME)) == 0
+    assert cases[0].nonzero == (c,)
+    # a divisor inside a product with e^(ct) is found as its factor c - 2
+    cases, covered = solve_cases({"x": (c - 2) * x + 1}, ["x"])
+    assert covered and [z.zero for z in cases] == [(), (("c", 2),)]
+    # each case is a solution of its own flow (verified as the general one is)
+    cases, _ = solve_cases({"x": v, "v": 1 - k * v}, ["x", "v"])
+    zero = [z for z in cases if z.zero][0]
+    assert sympy.expand(zero.solution["x"] - (x + v * TIME + TIME ** 2 / 2)) == 0
+
+
+def test_a_divisor_not_affine_in_a_symbol_is_not_split():
+    import sympy
+    from drillsmt.dynamics.closedform import solve_cases
+    c, x = sympy.symbols("c x", real=True)
+    cases, covered = solve_cases({"x": (c ** 2 - 2) * x + 1}, ["x"])
+    assert not covered and len(cases) == 1
+
+
+SAFE_RATE = """
+ArchiveEntry "safe at every rate"
+ProgramVariables Real x; Real t; Real n; End.
+Definitions Real c; End.
+Problem x = 0 & t = 0 & n = 0 & c >= 0 -> [{{x' = c*x + 1, t' = 1 & t <= n + 1}; n := n + 1;}*] x >= t End.
+End.
+"""
+
+
+def test_bmc_covers_the_zero_rate_and_says_so():
+    """x >= t holds for c >= 0 (x = t at c = 0): the c = 0 runs are now
+    in the encoding, so BMC finds none up to its depth without the old
+    caveat; a wrong zero case (say x(t) = x0) would "find" x < t, and the
+    executor would refuse it, but the search must not even propose it."""
+    from drillsmt.dynamics import bmc
+    r = bmc.run(_model(SAFE_RATE), 2, timeout=10.0)
+    assert r.status == bmc.NONE_UP_TO, r.explanation
+    assert "not covered" not in r.explanation and r.divisors == ()
+
+
+def test_bmc_keeps_the_caveat_for_a_divisor_it_cannot_split():
+    from drillsmt.dynamics import bmc
+    text = """
+ArchiveEntry "rate c^2 - 2"
+ProgramVariables Real x; Real t; End.
+Definitions Real c; End.
+Problem x = 0 & t = 0 -> [{x' = (c^2 - 2)*x + 1, t' = 1}] (x >= t | c^2 < 2) End.
+End.
+"""
+    r = bmc.run(_model(text), 1, timeout=1.0, pin=False)
+    assert [d.replace(" ", "") for d in r.divisors] == ["(-2)+c^2"]
+
+
+def test_the_parametric_form_takes_the_zero_case_per_lane():
+    import numpy as np
+    from drillsmt.dynamics.flows import parametric
+    from drillsmt.frontend.parser import parse_program
+    pf = parametric(parse_program("{x' = c*x + 1}"))
+    [xs] = pf.fn(np.array([1.0, 1.0]), np.array([0.0, 0.0]), np.array([0.0, 1.0]))
+    assert xs[0] == 1.0 and abs(xs[1] - (np.e - 1)) < 1e-12

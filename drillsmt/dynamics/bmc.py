@@ -72,7 +72,7 @@ from ..frontend.walk import conj, free_symbols, nodes, substitute
 from ..results import BmcStatus
 from . import arith, execute
 from .arith import NotSimulable, fformula
-from .closedform import TIME, inputs_of, solve_triangular
+from .closedform import TIME, inputs_of, solve_cases
 from .execute import FlowStep as Step, alternatives, problem_parts
 from .flows import closed_form
 from .simulate import Given, Simulator
@@ -125,12 +125,15 @@ _SOLVED: Dict[int, tuple] = caches.table("bmc: solved ODEs")
 
 
 def _solution(ode: ir.ODE):
-    """x(t) for each evolving x with the inputs symbolic (sympy), cached."""
+    """The cases of x(t) for each evolving x with the inputs symbolic
+    (``closedform.solve_cases``: the general solution where its divisors
+    are non-zero, and a solution for each divisor's zero), and whether
+    they cover every input value; cached."""
     hit = _SOLVED.get(id(ode))
     if hit is None or hit[0] is not ode:
         try:
             fieldf = {x: sympy.sympify(arith.to_sympy(rhs)) for x, rhs in ode.eqs}
-            sol = solve_triangular(fieldf, [x for x, _ in ode.eqs], True)
+            sol = solve_cases(fieldf, [x for x, _ in ode.eqs])
         except (NotSimulable, ZeroDivisionError, sympy.SympifyError, TypeError, ValueError):
             sol = None
         hit = _SOLVED[id(ode)] = (ode, sol)
@@ -176,6 +179,7 @@ class _Encoder:
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = 0
         self.first_loop = True
+        self.zero_pins: Dict[str, Fraction] = {}   # constant -> a case split's rational zero
 
     def fresh(self, base: str) -> str:
         self.count += 1
@@ -185,7 +189,10 @@ class _Encoder:
         return substitute(t, env)
 
     # sympy closed form -> IR, exponentials replaced by bounded variables
-    def sym(self, e, env, at: ir.Term, cache):
+    def sym(self, e, env, at: ir.Term, cache, local=None):
+        """``local``: where a case's own constraints go; a divisor then
+        becomes a fresh inverse ``i`` with ``d^n * i = 1`` there (so that
+        the case holds only where d != 0, and no x/0 enters the query)."""
         if e.is_Rational:
             return ir.Number(Fraction(int(e.p), int(e.q)))
         if e.is_Symbol:
@@ -195,24 +202,29 @@ class _Encoder:
         if e.is_Add:
             out = None
             for a in e.args:
-                x = self.sym(a, env, at, cache)
+                x = self.sym(a, env, at, cache, local)
                 out = x if out is None else ir.BinOp("+", out, x)
             return out
         if e.is_Mul:
             out = None
             for a in e.args:
-                x = self.sym(a, env, at, cache)
+                x = self.sym(a, env, at, cache, local)
                 out = x if out is None else ir.BinOp("*", out, x)
             return out
         if e.is_Pow and e.args[1].is_Integer:
-            base, n = self.sym(e.args[0], env, at, cache), int(e.args[1])
+            base, n = self.sym(e.args[0], env, at, cache, local), int(e.args[1])
             if n >= 0:
                 return ir.BinOp("^", base, ir.Number(Fraction(n)))
+            if local is not None:
+                inv = ir.Var(self.fresh("inv"))
+                local.append(ir.Cmp("=", ir.BinOp("*", ir.BinOp("^", base, ir.Number(
+                    Fraction(-n))), inv), ir.Number(Fraction(1))))
+                return inv
             self.divisors[printer.term(base)] = base
             return ir.BinOp("/", ir.Number(Fraction(1)),
                             ir.BinOp("^", base, ir.Number(Fraction(-n))))
         if isinstance(e, sympy.exp):
-            z = self.sym(e.args[0], env, at, cache)
+            z = self.sym(e.args[0], env, at, cache, local)
             key = printer.term(z)
             if key not in cache:
                 ev = ir.Var(self.fresh("exp"))
@@ -292,34 +304,58 @@ class _Encoder:
         raise Unsupported(f"bmc: cannot unroll {type(a).__name__}")
 
     def flow(self, a: ir.ODE, env, path):
-        sol = _solution(a)
+        cases, covered = _solution(a)
         key = path
         dur = ir.Var(self.fresh("dur"))
         dom = a.domain if a.domain is not None else ir.TrueF()
+        zero = ir.Number(Fraction(0))
 
-        def state_at(at):
+        def state_at(sol, at, local):
             cache = {}
-            return {x: self.sym(sol[x], env, at, cache) for x, _ in a.eqs}
+            return {x: self.sym(sol[x], env, at, cache, local) for x, _ in a.eqs}
 
         def dom_at(st):
             e2 = dict(env)
             e2.update(st)
             return self.term(dom, e2)
 
-        end = state_at(dur)
-        parts = [ir.Cmp(">=", dur, ir.Number(Fraction(0))), self.term(dom, env)]
+        parts = [ir.Cmp(">=", dur, zero), self.term(dom, env)]
         new = dict(env)
-        for x, v in end.items():
-            xv = ir.Var(self.fresh(x))
-            parts.append(ir.Cmp("=", xv, v))
-            new[x] = xv
+        for x, _ in a.eqs:
+            new[x] = ir.Var(self.fresh(x))
         parts.append(self.term(dom, new))
-        for kind, s in sorted(self.instants.get(key, ())):
-            if kind == "abs":
-                parts.append(ir.Imply(ir.Cmp(">=", dur, ir.Number(s)),
-                                      dom_at(state_at(ir.Number(s)))))
-            else:
-                parts.append(dom_at(state_at(ir.BinOp("*", ir.Number(s), dur))))
+        # one disjunct per case of the closed form (c = 0 and c != 0 for
+        # x' = c*x + b): each with its own exact solution and conditions
+        alts = []
+        for case in cases:
+            for s_, v in case.zero:
+                if v.is_Rational:
+                    self.zero_pins.setdefault(s_, Fraction(int(v.p), int(v.q)))
+            local: List[ir.Formula] = []
+            conds = [ir.Cmp("=", env.get(s_, ir.Var(s_)), self.sym(v, env, zero, {}, local))
+                     for s_, v in case.zero]
+            conds += [ir.Cmp("!=", self.sym(d, env, zero, {}, local), zero)
+                      for d in case.nonzero]
+            end = state_at(case.solution, dur, local)
+            eqs = [ir.Cmp("=", new[x], v) for x, v in end.items()]
+            inst = []
+            for kind, s in sorted(self.instants.get(key, ())):
+                if kind == "abs":
+                    inst.append(ir.Imply(ir.Cmp(">=", dur, ir.Number(s)),
+                                         dom_at(state_at(case.solution, ir.Number(s), local))))
+                else:
+                    inst.append(dom_at(state_at(case.solution,
+                                                ir.BinOp("*", ir.Number(s), dur), local)))
+            alts.append(conj(conds + local + eqs + inst))
+        if not covered:
+            # runs where an unsplit divisor is zero are outside the encoding
+            for d in cases[0].nonzero:
+                t = self.sym(d, env, zero, {}, [])
+                self.divisors.setdefault(printer.term(t), t)
+        disj = alts[0]
+        for f in alts[1:]:
+            disj = ir.Or(disj, f)
+        parts.append(disj)
         return conj(parts), new, ("ode", key, dur.name, a)
 
 
@@ -474,6 +510,7 @@ class _Ctx:
         self.instants: Dict[tuple, set] = {}
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = False           # some flow has an exponential solution
+        self.zero_pins: Dict[str, Fraction] = {}    # a closed form's zero cases (c = 0)
         self.queries = 0            # Z3 queries asked so far (the counted budget)
         self.budget = 0             # at most this many (0: no limit)
 
@@ -506,6 +543,8 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
         hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted(fixes.items())]
         ctx.divisors.update(enc.divisors)
         ctx.exps = ctx.exps or enc.exps > 0
+        for k, v in enc.zero_pins.items():
+            ctx.zero_pins.setdefault(k, v)
         # runs that divide by zero are no runs: excluding them keeps the
         # solver from "finding" one through x/0 (z3backend's convention)
         hyps += [ir.Cmp("!=", d, ir.Number(Fraction(0)))
@@ -617,7 +656,10 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         # pinning pays where exponentials with symbolic rates make the query
         # hard; polynomial queries that Z3 cannot settle stay as hard pinned
         if status == "inconclusive" and pin and ctx.exps:
-            for p in pin_schedule(model.constants):
+            # first the constants at a closed form's zero case (c = 0: the
+            # exponential vanishes there), then the usual schedule
+            zeros = [{k: v} for k, v in sorted(ctx.zero_pins.items()) if k in model.constants]
+            for p in zeros + pin_schedule(model.constants):
                 if (deadline and time.perf_counter() > deadline) or ctx.spent:
                     break
                 st2, r2, n2, found = _attempt(ctx, j, p, min(timeout, PIN_TIMEOUT), deadline)
@@ -634,7 +676,9 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         if status == "found":
             start, decisions, steps, final, how, violated = found
             tr = _float_trace(program, start, decisions)
-            pinned = " (found with some constants fixed to 1)" if "pinned" in row else ""
+            pinned = (" (found with some constants fixed: "
+                      + ", ".join(f"{k} = {v}" for k, v in row["pinned"].items()) + ")"
+                      if "pinned" in row else "")
             return BmcResult(FOUND, j, f"{what} of depth {j} (loop iterations){pinned}, "
                                        f"confirmed {how}",
                              start=start, decisions=decisions, steps=steps, final=final,

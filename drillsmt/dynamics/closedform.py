@@ -121,6 +121,80 @@ def kind_of(solved: Dict[str, object]) -> str:
     return "exponential" if any(e.has(sympy.exp) for e in solved.values()) else "polynomial"
 
 
+@dataclass(frozen=True)
+class Case:
+    """One case of a closed form whose inputs are symbolic: where the
+    symbols of ``zero`` have those values (each makes a divisor of the
+    general solution zero) and the divisors ``nonzero`` are not zero, the
+    flow's solution is ``solution`` (x -> x(t), verified like any other)."""
+    zero: Tuple[Tuple[str, object], ...]
+    nonzero: Tuple[object, ...]
+    solution: Dict[str, object]
+
+
+def parameter_divisors(solved: Dict[str, object]) -> Tuple[object, ...]:
+    """The divisors of a solution (bases of negative powers), each free of
+    the time: expressions of the inputs that the general formula assumes
+    non-zero (``c`` in ``(e^(ct) - 1)/c``)."""
+    out = []
+    for e in solved.values():
+        for p in sympy.preorder_traversal(e):
+            if p.is_Pow and p.args[1].is_Integer and p.args[1] < 0:
+                # factors free of the time (c - 2 in c*e^(ct) - 2*e^(ct))
+                _, factors = sympy.factor_list(p.args[0])
+                for b, _k in factors:
+                    if not b.has(TIME) and not b.is_number and b not in out:
+                        out.append(b)
+    return tuple(sorted(out, key=sympy.default_sort_key))
+
+
+def _zero_of(d):
+    """(symbol, value) with d = 0 exactly where symbol = value: a symbol d
+    is affine in with a non-zero rational coefficient; else None."""
+    for sym in sorted(d.free_symbols, key=lambda x: x.name):
+        try:
+            p = sympy.Poly(sympy.expand(d), sym)
+        except sympy.PolynomialError:
+            continue
+        if p.degree() != 1:
+            continue
+        a = p.coeff_monomial(sym)
+        if a.is_Rational and a != 0:
+            return sym, sympy.expand(sym - d / a)
+    return None
+
+
+def solve_cases(field: Dict[str, object], xs, depth: int = 3):
+    """The closed forms of ``x' = field[x]`` with symbolic inputs, split on
+    the divisors of the general solution: the general case (every divisor
+    non-zero) and, for each divisor ``d`` affine in a symbol ``s``, the case
+    ``s = value`` (where d = 0), solved again with that value substituted,
+    up to ``depth`` splits deep. Returns (cases, covered) with ``covered``
+    True when the cases together cover every value of the inputs (every
+    divisor was split), or None when there is no general solution."""
+    solved = solve_triangular(field, xs, True)
+    if solved is None:
+        return None
+    divs = parameter_divisors(solved)
+    cases = [Case((), divs, solved)]
+    covered = True
+    for d in divs:
+        z = _zero_of(d) if depth > 0 else None
+        if z is None:
+            covered = False
+            continue
+        sym, value = z
+        sub = {x: sympy.expand(e.xreplace({sym: value})) for x, e in field.items()}
+        inner = solve_cases(sub, xs, depth - 1)
+        if inner is None:
+            covered = False
+            continue
+        more, ok = inner
+        covered = covered and ok
+        cases += [Case(((sym.name, value),) + c.zero, c.nonzero, c.solution) for c in more]
+    return cases, covered
+
+
 def solve_triangular(field: Dict[str, object], xs, symbolic: bool) -> Optional[Dict[str, object]]:
     """Solve ``x' = field[x]`` (sympy right-hand sides) for a triangular
     system, each equation linear in its own variable with a coefficient

@@ -41,7 +41,7 @@ from ..frontend.walk import term_symbols
 from ..logic.lie import divisors
 from . import arith
 from .arith import NotSimulable, to_sympy
-from .closedform import TIME, ExactForm, exact_closed_form, inputs_of, kind_of, solve_triangular
+from .closedform import TIME, ExactForm, exact_closed_form, inputs_of, kind_of, solve_cases
 from .closedform import defined as exact_defined
 
 
@@ -143,18 +143,49 @@ def parametric(ode: ir.ODE) -> Optional[ParametricForm]:
         try:
             field = {x: sympy.sympify(to_sympy(rhs)) for x, rhs in ode.eqs}
             xs = [x for x, _ in ode.eqs]
-            solved = solve_triangular(field, xs, True)
-            if solved is not None:
+            split = solve_cases(field, xs)
+            if split is not None:
                 ins = inputs_of(ode)
-                kind = kind_of(solved)
-                fn = sympy.lambdify([TIME] + [sympy.Symbol(x, real=True) for x in xs]
-                                    + [sympy.Symbol(n, real=True) for n in ins],
-                                    [solved[x] for x in xs], modules="numpy")
-                form = ParametricForm(tuple(xs), ins, kind, fn)
+                cases = split[0]
+                kind = kind_of(cases[0].solution)
+                form = ParametricForm(tuple(xs), ins, kind, _case_function(cases, xs, ins))
         except (NotSimulable, ZeroDivisionError, sympy.SympifyError, TypeError, ValueError):
             form = None
         hit = _PARAMETRIC[id(ode)] = (ode, form)
     return hit[1]
+
+
+def _case_function(cases, xs, ins) -> Callable:
+    """One numpy function over the cases of a parametric closed form
+    (``closedform.solve_cases``): each lane takes the first case, most
+    specific first, whose zero conditions hold exactly in floats (c == 0
+    for x' = c*x + b), else the general one. Float search only."""
+    args = [TIME] + [sympy.Symbol(x, real=True) for x in xs] + \
+        [sympy.Symbol(n, real=True) for n in ins]
+    general = sympy.lambdify(args, [cases[0].solution[x] for x in xs], modules="numpy")
+    special = []
+    for c in sorted(cases[1:], key=lambda c: -len(c.zero)):
+        fn = sympy.lambdify(args, [c.solution[x] for x in xs], modules="numpy")
+        conds = [sympy.lambdify(args, sympy.Symbol(s_, real=True) - v, modules="numpy")
+                 for s_, v in c.zero]
+        special.append((conds, fn))
+    if not special:
+        return general
+
+    def fn(*a):
+        a = [np.asarray(x, dtype=float) for x in a]     # x/0 gives nan, not an exception
+        with np.errstate(all="ignore"):
+            out = [np.asarray(v, dtype=float) for v in general(*a)]
+            for conds, f in reversed(special):      # the most specific wins: applied last
+                take = np.ones(np.broadcast(*[np.asarray(x) for x in a]).shape, dtype=bool)
+                for cond in conds:
+                    take = take & (np.asarray(cond(*a), dtype=float) == 0)
+                if take.any():
+                    vals = f(*a)
+                    out = [np.where(take, np.asarray(v, dtype=float), o)
+                           for v, o in zip(vals, out)]
+        return tuple(out)
+    return fn
 
 
 NUMERIC_SECONDS = 0.5     # a stiff or exploding flow is given up, not waited for
