@@ -153,3 +153,89 @@ def test_the_parametric_form_takes_the_zero_case_per_lane():
     pf = parametric(parse_program("{x' = c*x + 1}"))
     [xs] = pf.fn(np.array([1.0, 1.0]), np.array([0.0, 0.0]), np.array([0.0, 1.0]))
     assert xs[0] == 1.0 and abs(xs[1] - (np.e - 1)) < 1e-12
+
+
+# --------------------------------- 3. exact first: crossings and near margins
+def _confirm(program_text, start, decisions, violates, assumptions=None):
+    from drillsmt.dynamics import execute
+    from drillsmt.frontend.parser import parse_formula, parse_program
+    return execute.confirm(parse_program(program_text), start, decisions,
+                           violates=parse_formula(violates),
+                           assumptions=parse_formula(assumptions) if assumptions else None)
+
+
+F = Fraction
+SQUARE = "{x' = 2*t, t' = 1}"          # x = t^2 from x = t = 0
+AT0 = {"x": F(0), "t": F(0)}
+
+
+def test_a_crossing_refutes_only_with_a_certain_sign_change():
+    c = _confirm(SQUARE, AT0, [("ode-root", F(14, 10), F(15, 10))], "x != 2", "x = 0 & t = 0")
+    assert c.refutes, c.why
+    # no zero of x - 2 on [0, 1]: nothing is claimed
+    c = _confirm(SQUARE, AT0, [("ode-root", F(0), F(1))], "x != 2")
+    assert not c.ok
+    # the comparison's zero is where the goal must be false: t > 1 holds there
+    assert not _confirm(SQUARE, AT0, [("ode-root", F(14, 10), F(15, 10))], "x != 2 | t > 1").ok
+    assert _confirm(SQUARE, AT0, [("ode-root", F(14, 10), F(15, 10))], "x != 2 | t > 3").ok
+
+
+def test_a_touching_root_is_no_sign_change():
+    """x = (t - 1)^2 touches 0 at t = 1 without changing sign: the crossing
+    rule claims nothing (the rational stop t = 1 is the ordinary way)."""
+    prog = "{x' = 2*(t - 1), t' = 1}"
+    start = {"x": F(1), "t": F(0)}
+    assert not _confirm(prog, start, [("ode-root", F(1, 2), F(3, 2))], "x != 0").ok
+    assert _confirm(prog, start, [("ode", F(1))], "x != 0").ok
+
+
+def test_a_sign_change_across_a_pole_is_no_crossing():
+    """1/(t - 1) changes sign on [1/2, 3/2] and is never 0: a rule that
+    only looked at the ends would refute a valid formula."""
+    c = _confirm("{t' = 1}", {"t": F(0)}, [("ode-root", F(1, 2), F(3, 2))], "1/(t - 1) != 0")
+    assert not c.ok
+
+
+def test_a_crossing_stop_must_end_the_run_and_keep_its_domain():
+    c = _confirm(SQUARE + "; x := x + 1;", AT0, [("ode-root", F(14, 10), F(15, 10))], "x != 2")
+    assert not c.ok and "end the run" in c.why
+    c = _confirm("{x' = 2*t, t' = 1 & t <= 141/100}", AT0, [("ode-root", F(14, 10), F(15, 10))],
+                 "x != 2")
+    assert not c.ok
+    for bad in ([("ode-root", F(1), F(1))], [("ode-root", F(-1), F(2))], [("ode-root", 1.4, 1.5)]):
+        assert not _confirm(SQUARE, AT0, bad, "x != 2").ok
+
+
+def test_a_crossing_of_an_exponential_flow_is_shown_with_intervals():
+    prog = "{x' = -x - 1, t' = 1 & t <= 1}"             # x = 2e^(-t) - 1: zero at ln 2
+    start = {"x": F(1), "t": F(0)}
+    assert _confirm(prog, start, [("ode-root", F(69, 100), F(70, 100))], "x != 0").ok
+    assert not _confirm(prog, start, [("ode-root", F(70, 100), F(71, 100))], "x != 0").ok
+
+
+def test_roots_proposes_isolating_intervals():
+    import sympy
+    from drillsmt.dynamics import roots
+    from drillsmt.dynamics.closedform import exact_closed_form
+    from drillsmt.frontend.parser import parse_formula, parse_program
+    form = exact_closed_form(parse_program(SQUARE), {})
+    [d] = roots.crossings(form, AT0, parse_formula("x != 2"), F(10))
+    assert d[0] == "ode-root" and d[1] ** 2 < 2 < d[2] ** 2 and d[2] - d[1] < F(1, 10 ** 9)
+    # a rational root is a plain stopping time
+    assert roots.crossings(form, AT0, parse_formula("x != 4"), F(10)) == [("ode", F(2))]
+    exp_form = exact_closed_form(parse_program("{x' = -x - 1, t' = 1}"), {})
+    [d] = roots.crossings(exp_form, {"x": F(1), "t": F(0)}, parse_formula("x != 0"), F(1))
+    from mpmath import iv
+    lo, hi = (iv.mpf(q.numerator) / q.denominator for q in d[1:])
+    assert d[0] == "ode-root" and (2 * iv.exp(-lo) - 1).a > 0 and (2 * iv.exp(-hi) - 1).b < 0
+
+
+def test_a_float_rounded_bound_is_not_a_violation_unless_it_is_one():
+    """x(1) = e: the bound 2.718281828459045 is below e (refuted, by the
+    exact re-check of a near-margin state), and 2.718281828459046 above
+    it (must not be refuted: the float run is within rounding of both)."""
+    text = (ROOT / "tests" / "near" / "exact_e_bound.kyx").read_text()
+    above = text.replace("2.718281828459045", "2.718281828459046")
+    for t, want in ((text, Verdict.REFUTED), (above, Verdict.UNPROVED)):
+        [r] = checker.check_text(t, options=options.Options(bmc_depth=0, search=0))
+        assert r.verdict is want, r.message

@@ -748,6 +748,39 @@ def _try_confirm(program, start, decisions, assumptions, post, reach):
             first_fail = first_fail or (c, ds)
             continue
         last = last or (c, ds)
+    if post is not None and decisions and decisions[-1][0] == "ode":
+        found = _crossing(program, start, decisions, assumptions, post)
+        if found is not None:
+            return found
     if first_fail is not None and last is None:
         return first_fail
     return last
+
+
+def _crossing(program, start, decisions, assumptions, post):
+    """The run with its last flow stopped where an equation of ``post`` is
+    zero (``roots``: a single-instant violation at an irrational time,
+    which no rational duration shows), if the executor confirms one."""
+    from .closedform import exact_closed_form
+    from . import roots
+    last = decisions[-1]
+    ode, dur = last[3], last[1]
+    try:
+        at0 = execute.run(program, dict(start), [d[:3] if d[0] == "ode" else d
+                                                 for d in decisions[:-1]]
+                          + [("ode", Fraction(0))])
+    except execute.Rejected:
+        return None
+    env = at0.env
+    ins = inputs_of(ode)
+    if any(not isinstance(env.get(n), Fraction) for n in ins):
+        return None
+    form = exact_closed_form(ode, {n: env[n] for n in ins})
+    if form is None:
+        return None
+    head = [d[:3] if d[0] == "ode" else d for d in decisions[:-1]]
+    for d in roots.crossings(form, env, post, 2 * dur + 1):
+        c = _confirm(program, dict(start), head + [d], assumptions, post, None)
+        if c.ok:
+            return c, head + [d]
+    return None

@@ -9,7 +9,17 @@ state ``start`` with every open decision given, in execution order:
 - ``("any", var, value)``: the value of ``var := *``;
 - ``("ode", tau, ...)``: the duration of a flow (extra fields are the
   caller's: BMC keeps the flow's key there);
-- ``("loop", n)``: the number of iterations of a loop.
+- ``("loop", n)``: the number of iterations of a loop;
+- ``("ode-root", lo, hi)``: the run's last flow stops at a time t* in
+  ``[lo, hi]`` (rationals, ``0 <= lo < hi``) where an equation of the
+  goal crosses zero: a violation that lasts one instant (``x != 2`` failing
+  at t = sqrt(2)). The domain must hold on the whole of ``[0, hi]``;
+  nothing may run after that flow; the goal counts as violated only when
+  some comparison ``L op R`` of it has ``L - R`` (continuous along the
+  closed form) of certainly opposite signs at ``lo`` and ``hi``, so that
+  it is 0 at some t* there (the intermediate value theorem), and the goal
+  is certainly false with that comparison read at ``L = R`` and every
+  other one enclosed over ``[lo, hi]``.
 
 Decisions are read strictly: a missing decision, one of another kind than
 the program needs, a choice index outside ``1..len(alternatives)``, a
@@ -91,6 +101,7 @@ class Run:
     each flow taken."""
     final: Tuple[Tuple[str, object], ...]
     steps: Tuple[FlowStep, ...]
+    root: Optional["RootStop"] = None       # the last flow stops at a crossing
 
     @property
     def env(self) -> Dict[str, object]:
@@ -170,9 +181,24 @@ def _start_value(x):
     return _exact(x, "a start value")
 
 
+@dataclass(frozen=True)
+class RootStop:
+    """A last flow stopped somewhere in ``[lo, hi]``: its closed form, the
+    state where it started, and the interval."""
+    form: object                       # closedform.ExactForm
+    start: Tuple[Tuple[str, object], ...]
+    lo: Fraction
+    hi: Fraction
+
+
 class _Decisions:
     def __init__(self, decisions: Sequence[tuple]):
         self.queue = list(decisions)
+        self.root: Optional[RootStop] = None
+
+    def peek_kind(self) -> Optional[str]:
+        d = self.queue[0] if self.queue else None
+        return d[0] if isinstance(d, tuple) and d else None
 
     def next(self, kind: str) -> tuple:
         if not self.queue:
@@ -201,10 +227,15 @@ def run(program: ir.Program, start: Dict[str, object], decisions: Sequence[tuple
         raise Rejected(f"not rigorously executable: {e}") from None
     if src.queue:
         raise Rejected(f"the decisions do not fit the program: {len(src.queue)} left over")
-    return Run(final=tuple(sorted(env.items())), steps=tuple(steps))
+    return Run(final=tuple(sorted(env.items())), steps=tuple(steps), root=src.root)
+
+
+_STATEMENTS = (ir.Assign, ir.AssignAny, ir.Test, ir.ODE)
 
 
 def _execute(a, env, src: _Decisions, steps, clock, iteration: int, top: bool):
+    if src.root is not None and isinstance(a, _STATEMENTS):
+        raise Rejected("a flow stopped at a crossing must end the run")
     if isinstance(a, ir.Assign):
         env[a.var] = rigorous.rterm(a.term, env)
     elif isinstance(a, ir.AssignAny):
@@ -233,6 +264,27 @@ def _execute(a, env, src: _Decisions, steps, clock, iteration: int, top: bool):
         for i in range(n):
             # the outermost loop numbers the flows' iterations
             _execute(a.body, env, src, steps, clock, i + 1 if top else iteration, False)
+    elif isinstance(a, ir.ODE) and src.peek_kind() == "ode-root":
+        d = src.queue.pop(0)
+        if len(d) < 3:
+            raise Rejected("an ode-root decision without its interval")
+        lo, hi = _exact(d[1], "a crossing's lower end"), _exact(d[2], "a crossing's upper end")
+        if not 0 <= lo < hi:
+            raise Rejected("a crossing interval must have 0 <= lo < hi")
+        before = dict(env)
+        try:
+            flow(a, env, hi)          # the domain on the whole of [0, hi]
+        except FlowLeftDomain as e:
+            raise FlowLeftDomain(str(e), ode=a, env=before, tau=hi, decision=d) from None
+        ins = inputs_of(a)
+        cf = exact_closed_form(a, {n: before[n] for n in ins})
+        span = iv.mpf([rigorous.to_interval(lo).a, rigorous.to_interval(hi).b])
+        at = {x: before[x] for x, _ in cf.exprs}
+        at[TIME.name] = span
+        env.update({x: rsympy(e, at) for x, e in cf.exprs})   # enclosures over [lo, hi]
+        src.root = RootStop(cf, tuple(sorted(before.items())), lo, hi)
+        steps.append(FlowStep(iteration=iteration, start_time=clock[0], duration=hi,
+                              state=tuple(sorted((k, show_value(v)) for k, v in env.items()))))
     elif isinstance(a, ir.ODE):
         d = src.next("ode")
         tau = _exact(d[1], "a flow duration")
@@ -401,6 +453,23 @@ def confirm(program: ir.Program, start: Dict[str, object], decisions: Sequence[t
     final = tuple((k, show_value(v)) for k, v in r.final)
     goal = violates if violates is not None else reaches
     want = violates is None
+    if r.root is not None:
+        if violates is None:
+            return Confirmation(ok=False, why="a crossing stop shows violations only",
+                                final=final, steps=r.steps, initial=initial, run=r)
+        try:
+            hit = _violated_at_crossing(r.root, violates)
+        except (NotRigorous, NotSimulable, ZeroDivisionError) as e:
+            hit = None
+            why = f"the goal cannot be decided at the crossing: {e}"
+        else:
+            why = "no comparison of the goal certainly crosses zero on the interval"
+        if hit is None:
+            return Confirmation(ok=False, why=why, final=final, steps=r.steps,
+                                initial=initial, run=r)
+        return Confirmation(ok=True, why=f"{r.arithmetic}, {hit}", final=final,
+                            steps=r.steps, violated=printer.formula(violates),
+                            initial=initial, run=r)
     try:
         v = rformula(goal, env)
     except (NotRigorous, NotSimulable, ZeroDivisionError) as e:
@@ -418,6 +487,54 @@ def confirm(program: ir.Program, start: Dict[str, object], decisions: Sequence[t
         violated = printer.formula(bad[0]) if bad else printer.formula(violates)
     return Confirmation(ok=True, why=r.arithmetic, final=final, steps=r.steps,
                         violated=violated, initial=initial, run=r)
+
+
+def _continuous(g) -> bool:
+    """Is ``g`` (a sympy term in the time) certainly continuous in it: no
+    division by anything that depends on the time, only exp as a function?"""
+    for p in sympy.preorder_traversal(g):
+        if p.is_Pow and not (p.args[1].is_Integer and (p.args[1] >= 0
+                                                      or not p.args[0].has(TIME))):
+            return False
+        if isinstance(p, sympy.Function) and not isinstance(p, sympy.exp):
+            return False
+    return True
+
+
+def _violated_at_crossing(root: RootStop, f: ir.Formula) -> Optional[str]:
+    """How ``f`` is certainly false at some instant of ``[root.lo, root.hi]``
+    (the intermediate value theorem on one comparison), or None."""
+    subst = {sympy.Symbol(x, real=True): e for x, e in root.form.exprs}
+    start = dict(root.start)
+    span = iv.mpf([rigorous.to_interval(root.lo).a, rigorous.to_interval(root.hi).b])
+    atoms = []
+    for n in nodes(f):
+        if isinstance(n, ir.Cmp) and all(n is not m for m, _ in atoms):
+            g = sympy.sympify(rigorous.to_sympy(n.left)
+                              - rigorous.to_sympy(n.right)).xreplace(subst)
+            atoms.append((n, g))
+
+    def at(t):
+        e = dict(start)
+        e[TIME.name] = t
+        return e
+    over = {id(n): rcmp(n.op, rsympy(g, at(span)), Fraction(0)) for n, g in atoms}
+    at_zero = {"=": True, "<=": True, ">=": True, "!=": False, "<": False, ">": False}
+    for n, g in atoms:
+        if not _continuous(g):
+            continue
+        a, b = rsympy(g, at(root.lo)), rsympy(g, at(root.hi))
+        crosses = (rcmp("<", a, Fraction(0)) is True and rcmp(">", b, Fraction(0)) is True) \
+            or (rcmp(">", a, Fraction(0)) is True and rcmp("<", b, Fraction(0)) is True)
+        if not crosses:
+            continue
+        signs = dict(over)
+        signs[id(n)] = at_zero[n.op]
+        if _with_atoms(f, signs) is False:
+            return (f"`{printer.term(n.left)} - ({printer.term(n.right)})` changes sign on "
+                    f"[{root.lo}, {root.hi}], so `{printer.formula(n)}` is decided at its "
+                    f"zero there, where the goal is false")
+    return None
 
 
 @dataclass(frozen=True, kw_only=True)

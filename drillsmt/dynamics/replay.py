@@ -169,7 +169,17 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
                "loop use": "a use obligation: the invariant does not imply the postcondition"}
         return Replayed(NONE, why.get(ob.rule, "this obligation has no branch to replay"))
     values: Dict[str, Fraction] = {}
+    durations = {d[1] for d in rec.decisions if d[0] == "ode" and d[1]}
     for name, v in model:
+        if v.rational is None and name in durations:
+            # an irrational stopping time (a flow stopped on x = 2 at t =
+            # sqrt 2): only a guide for the simulated run; the crossing is
+            # found again as a root for the executor
+            try:
+                values[name] = Fraction(v.decimal.lstrip("~"))
+                continue
+            except ValueError:
+                pass
         if v.rational is None:
             return Replayed(NONE, f"the value of {name} is irrational; no exact replay")
         values[name] = v.rational
@@ -195,6 +205,21 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
                               "by the true dynamics", trace=trace, **base)
     duration = trace.points[-1].time
     post_bad = _violations(trace, rec.post) if rec.post is not None else []
+    if not post_bad and rec.post is not None and rec.assumptions is not None:
+        # where floats cannot tell: near-margin states and single-instant
+        # crossings go to the rigorous executor (which alone decides)
+        found = _exact_first(rec, env, trace)
+        if found is not None:
+            c, ran, ds, i, how = found
+            p = trace.points[i]
+            witness = execute.Witness(program=ran, start=tuple(sorted(env.items())),
+                                      decisions=tuple(ds), violates=rec.post,
+                                      assumptions=rec.assumptions)
+            return Replayed(GENUINE,
+                            f"from a state satisfying the Problem's assumptions, the true run of "
+                            f"this branch violates `{c.violated}` {how}; confirmed "
+                            f"{_how(c)}", trace=trace, confirmed=True, violated=c.violated,
+                            at_time=p.time, final=c.final, witness=witness, **base)
     inv_bad = _violations(trace, rec.invariant) if rec.invariant is not None else []
     if post_bad:
         i = post_bad[0]
@@ -329,6 +354,72 @@ def confirm_at(program, env: Dict[str, Fraction], trace: Trace, index: int, f: i
         decisions = decisions[:p.decided]      # the run up to this point only
     ds = head + [_exact_decision(d, True) for d in decisions]
     return execute.confirm(program, env, ds, violates=f, assumptions=assumptions), program, ds
+
+
+NEAR_MARGIN = 1e-9         # relative: a state this close to failing is checked exactly
+MAX_NEAR = 6               # near-margin states re-checked per replay
+
+
+def _near_margin(trace: Trace, f: ir.Formula) -> List[int]:
+    """End-capable points where ``f`` holds in floats but not beyond a
+    margin far above rounding: the exact answer may differ (a bound missed
+    by 1e-17). The last such point of each flow first (the float run stops
+    there on a domain's end), then the others, at most ``MAX_NEAR``."""
+    near = [i for i, p in enumerate(trace.points)
+            if p.end and not bool(fformula(f, {k: float(v) for k, v in p.state}, -NEAR_MARGIN))]
+    last = []
+    for i in near:
+        fl = trace.points[i].flow
+        if last and trace.points[last[-1]].flow == fl and fl >= 0:
+            last[-1] = i
+        else:
+            last.append(i)
+    order = last + [i for i in near if i not in last]
+    return order[:MAX_NEAR]
+
+
+def _exact_first(rec, env, trace: Trace):
+    """A violation the float run could not see, confirmed by the executor:
+    (confirmation, program, decisions, point index, how) or None."""
+    for i in _near_margin(trace, rec.post):
+        c, ran, ds = confirm_at(rec.program, env, trace, i, rec.post, rec.assumptions)
+        if c.refutes:
+            return c, ran, ds, i, "at a state the float run put within rounding of the bound"
+    from . import roots
+    for k, fl in enumerate(trace.flows):
+        idx = [i for i, p in enumerate(trace.points) if p.flow == k and p.end]
+        if not idx:
+            continue
+        i = idx[-1]
+        p = trace.points[i]
+        decisions = list(trace.decisions)
+        head = [("loop", p.iteration)] if isinstance(rec.program, ir.Loop) else []
+        odes = [j for j, d in enumerate(decisions) if d[0] == "ode"]
+        if k >= len(odes):
+            break
+        earlier = [_exact_decision(d, False) for d in decisions[:odes[k]]]
+        try:
+            at0 = execute.run(rec.program, env, head + earlier + [("ode", Fraction(0))])
+        except execute.Rejected:
+            continue
+        start = at0.env
+        ins = inputs_of(fl.ode)
+        if any(not isinstance(start.get(n), Fraction) for n in ins):
+            continue
+        from .closedform import exact_closed_form
+        form = exact_closed_form(fl.ode, {n: start[n] for n in ins})
+        if form is None:
+            continue
+        horizon = Fraction(repr(float(_local(trace, p)))).limit_denominator(10 ** 12)
+        for d in roots.crossings(form, start, rec.post, horizon):
+            ds = head + earlier + [d]
+            c = execute.confirm(rec.program, env, ds, violates=rec.post,
+                                assumptions=rec.assumptions)
+            if c.refutes:
+                where = (f"at the crossing time in [{d[1]}, {d[2]}] (isolated as a root)"
+                         if d[0] == "ode-root" else f"at the crossing time {d[1]}")
+                return c, rec.program, ds, i, where
+    return None
 
 
 def _how(c) -> str:
