@@ -792,10 +792,11 @@ def confirm(r: ObligationResult) -> Tuple[bool, str]:
         if v.rational is None:
             return False, f"the value of {name} is irrational; not confirmed exactly"
         env[name] = v.rational
+    from .dynamics.rigorous import sentence     # quantifiers: Z3 on the closed sentence
     try:
-        if not all(evaluate.formula(h, env) for h in ob.hypotheses):
+        if not all(evaluate.formula(h, env, sentence) for h in ob.hypotheses):
             return False, "exact re-check: a hypothesis fails under the model"
-        if evaluate.formula(ob.goal, env):
+        if evaluate.formula(ob.goal, env, sentence):
             return False, "exact re-check: the goal holds under the model"
     except evaluate.NotExact as e:
         return False, f"not exactly checkable: {e}"

@@ -239,3 +239,44 @@ def test_a_float_rounded_bound_is_not_a_violation_unless_it_is_one():
     for t, want in ((text, Verdict.REFUTED), (above, Verdict.UNPROVED)):
         [r] = checker.check_text(t, options=options.Options(bmc_depth=0, search=0))
         assert r.verdict is want, r.message
+
+
+# ----------------------------------------- 4. quantifiers in refutation
+def test_closed_sentences_are_decided_by_z3():
+    from drillsmt.dynamics.rigorous import sentence
+    from drillsmt.frontend.parser import parse_formula
+    assert sentence(parse_formula("\\exists r (r^2 = 2)")) is True
+    assert sentence(parse_formula("\\exists r (r^2 = -1)")) is False
+    assert sentence(parse_formula("\\forall e (e > 0 -> \\exists d (d > 0 & d*3 < e))")) is True
+    # not a sentence, or one with a division (x/0 has a value in Z3): undecided
+    assert sentence(parse_formula("\\exists r (r^2 = a)")) is None
+    assert sentence(parse_formula("\\exists r (r*(1/r) != 1)")) is None
+
+
+def test_quantified_subformulas_need_a_decider():
+    from drillsmt.dynamics.rigorous import rformula, sentence
+    from drillsmt.frontend.parser import parse_formula
+    from drillsmt.logic import evaluate
+    f = parse_formula("x > 0 & \\exists k (k > 0 & v = 2*k)")
+    with pytest.raises(evaluate.NotExact):
+        evaluate.formula(f, {"x": F(1), "v": F(2)})
+    assert evaluate.formula(f, {"x": F(1), "v": F(2)}, sentence) is True
+    assert evaluate.formula(f, {"x": F(1), "v": F(-2)}, sentence) is False
+    assert rformula(f, {"x": F(1), "v": F(-2)}) is False
+    from mpmath import iv
+    assert rformula(f, {"x": F(1), "v": iv.mpf([1, 3])}) is None   # an interval: undecided
+
+
+@pytest.mark.parametrize("problem", [
+    # valid: a >= 0 through the existential; ignoring it would "refute" with a = -1
+    "x = 0 & (\\exists r (r^2 = a)) -> [x := x + a;] x >= 0",
+    # valid: v > 0 through the existential
+    "x > 0 & (\\exists k (k > 0 & v = 2*k)) -> [x := x + v;] x > 0",
+    # valid: x <= 0 through the universal, and the flow goes down
+    "(\\forall y (y > 0 -> x < y)) -> [{x' = -1}] x <= 0",
+])
+def test_a_quantified_assumption_is_never_read_as_true(problem):
+    text = f'ArchiveEntry "q"\nProgramVariables Real x; Real v; Real a; End.\n' \
+           f'Problem {problem} End.\nEnd.\n'
+    [r] = checker.check_text(text, options=options.Options(search=2))
+    assert r.verdict is not Verdict.REFUTED, r.message

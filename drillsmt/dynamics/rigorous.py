@@ -176,7 +176,41 @@ def rformula(f: ir.Formula, env: Dict[str, object]) -> Optional[bool]:
     if isinstance(f, ir.Equiv):
         a, b = rformula(f.left, env), rformula(f.right, env)
         return None if a is None or b is None else a == b
+    if isinstance(f, (ir.Forall, ir.Exists)):
+        # exact values substituted, a closed sentence remains: Z3 decides it
+        # (logic.evaluate); an interval value leaves it undecided
+        from ..frontend.walk import free_symbols
+        from ..logic import evaluate
+        free = free_symbols(f)
+        if any(not isinstance(env.get(n), Fraction) for n in free):
+            return None
+        try:
+            return evaluate.formula(f, {n: env[n] for n in free}, sentence)
+        except evaluate.NotExact:
+            return None
     raise NotRigorous(f"cannot decide a {type(f).__name__} formula")
+
+
+SENTENCE_SECONDS = 5      # Z3's limit on one closed sentence
+
+
+def sentence(f: ir.Formula, seconds: int = SENTENCE_SECONDS) -> Optional[bool]:
+    """A closed first-order sentence of real arithmetic (no free symbol, no
+    division, no function) as Z3 decides it: True only when its negation is
+    unsatisfiable, False only when it is; None otherwise. A division is
+    refused: Z3 gives x/0 a value, which could decide a quantified one."""
+    from ..backends import z3backend      # here: the float simulator imports this module
+    from ..frontend.walk import free_symbols, nodes
+    if free_symbols(f):
+        return None
+    for n in nodes(f):
+        if (isinstance(n, ir.BinOp) and n.op == "/") or isinstance(n, (ir.FuncApp, ir.PredApp)):
+            return None
+    if z3backend.check_valid((), f, seconds).status == "valid":
+        return True
+    if z3backend.check_valid((), ir.Not(f), seconds).status == "valid":
+        return False
+    return None
 
 
 def rsympy(e, env: Dict[str, object]):

@@ -1,9 +1,13 @@
 """Exact evaluation of first-order IR under a rational assignment.
 
 Used to confirm a counterexample: every hypothesis true and the goal false,
-computed with ``fractions.Fraction``, never floating point. Anything that
-cannot be evaluated exactly (transcendental or uninterpreted functions,
-quantifiers, division by zero) raises ``NotExact``; the caller then does not
+computed with ``fractions.Fraction``, never floating point. A quantified
+subformula is decided once the assignment's values are substituted into
+it: a closed first-order sentence of real arithmetic (rationals in, a
+sentence out), handed to the caller's ``sentence`` decider (the logic
+calls no solver; ``dynamics.rigorous.sentence`` asks Z3). Anything that cannot be decided exactly (transcendental or
+uninterpreted functions, division by zero, a division inside a quantifier,
+a sentence Z3 leaves open) raises ``NotExact``; the caller then does not
 call the counterexample genuine.
 """
 
@@ -13,7 +17,8 @@ from fractions import Fraction
 from typing import Dict
 
 from ..frontend import ir
-from ..frontend.walk import exact_root
+from ..frontend.walk import exact_root, free_symbols, substitute
+
 
 
 class NotExact(Exception):
@@ -62,7 +67,9 @@ _CMP = {"=": lambda a, b: a == b, "!=": lambda a, b: a != b, "<": lambda a, b: a
         "<=": lambda a, b: a <= b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b}
 
 
-def formula(f: ir.Formula, env: Dict[str, Fraction]) -> bool:
+def formula(f: ir.Formula, env: Dict[str, Fraction], sentence=None) -> bool:
+    """``f`` under ``env``; ``sentence``: closed formula -> True, False or
+    None (undecided), for quantified subformulas (None: they raise)."""
     if isinstance(f, ir.TrueF):
         return True
     if isinstance(f, ir.FalseF):
@@ -70,11 +77,11 @@ def formula(f: ir.Formula, env: Dict[str, Fraction]) -> bool:
     if isinstance(f, ir.Cmp):
         return _CMP[f.op](term(f.left, env), term(f.right, env))
     if isinstance(f, ir.Not):
-        return not formula(f.arg, env)
+        return not formula(f.arg, env, sentence)
     if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
         # both sides always: an undefined part (division by zero) anywhere
         # must stop the confirmation, even where it would not matter
-        a, b = formula(f.left, env), formula(f.right, env)
+        a, b = formula(f.left, env, sentence), formula(f.right, env, sentence)
         if isinstance(f, ir.And):
             return a and b
         if isinstance(f, ir.Or):
@@ -82,4 +89,14 @@ def formula(f: ir.Formula, env: Dict[str, Fraction]) -> bool:
         if isinstance(f, ir.Imply):
             return (not a) or b
         return a == b
+    if isinstance(f, (ir.Forall, ir.Exists)) and sentence is not None:
+        free = free_symbols(f)
+        missing = sorted(n for n in free if n not in env)
+        if missing:
+            raise NotExact(f"no value for {', '.join(missing)}")
+        closed = substitute(f, {n: ir.Number(env[n]) for n in free})
+        v = sentence(closed)
+        if v is None:
+            raise NotExact("Z3 did not decide a quantified formula")
+        return v
     raise NotExact(f"cannot evaluate {type(f).__name__} exactly")
