@@ -280,3 +280,35 @@ def test_a_quantified_assumption_is_never_read_as_true(problem):
            f'Problem {problem} End.\nEnd.\n'
     [r] = checker.check_text(text, options=options.Options(search=2))
     assert r.verdict is not Verdict.REFUTED, r.message
+
+
+# ------------------------------------------------------ 5. division guards
+@pytest.mark.parametrize("post", [
+    "x >= 0 -> y/x > 0",                 # x = 0 is allowed: the divisor is not guarded
+    "x > 0 -> y/x > 1",                  # guarded, but false (x = 2)
+    "(x > 0 -> y > 0) -> y/x > 0",       # x > 0 is no fact here (x = -1, y = 1 breaks it)
+    "x != 0 -> (y/x > 0 -> x > 1)",      # x = 1/2 breaks it
+])
+def test_a_guard_from_the_goal_never_proves_a_false_formula(post):
+    text = f'ArchiveEntry "g"\nProgramVariables Real x; Real y; End.\n' \
+           f'Problem true -> [y := 1;] ({post}) End.\nEnd.\n'
+    [r] = checker.check_text(text, options=options.Options(search=0, bmc_depth=1))
+    assert r.verdict is not Verdict.PROVED, r.message
+
+
+def test_the_antecedent_becomes_hypotheses_only_where_the_goal_divides():
+    from drillsmt.frontend.parser import parse_formula
+    from drillsmt.logic.obligations import flatten
+    from drillsmt.logic.rules import ObligationGenerator
+    model = _model('ArchiveEntry "g"\nProgramVariables Real x; Real y; End.\n'
+                   'Problem true -> [y := 1;] (x > 0 & y > 0 -> y/x > 0) & [y := 1;] (x > 0 -> x > 0)'
+                   ' End.\nEnd.\n')
+    [a, b] = flatten(ObligationGenerator(model).generate())
+    assert a.goal == parse_formula("1/x > 0")
+    assert parse_formula("x > 0") in a.hypotheses and parse_formula("1 > 0") in a.hypotheses
+    assert b.goal == parse_formula("x > 0 -> x > 0")
+    # a division the program made is guarded by nothing the goal says
+    model = _model('ArchiveEntry "g"\nProgramVariables Real x; Real y; End.\n'
+                   'Problem true -> [y := 1/x;] (x > 0 -> y > 0) End.\nEnd.\n')
+    [c] = flatten(ObligationGenerator(model).generate())
+    assert c.goal == parse_formula("x > 0 -> 1/x > 0")

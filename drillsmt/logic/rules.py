@@ -155,6 +155,10 @@ class ObligationGenerator:
     def obligation(self, st: State, rule: str, goal: Optional[ir.Formula], *,
                    failure: str = "", note: str = "", exact: Optional[bool] = None) -> Obligation:
         self.count += 1
+        if goal is not None and _divides(goal) and not any(_divides(v) for _, v in st.store):
+            # (a division the program made, y := x/x, is no guarded one:
+            # a run divides by zero there whatever the goal says)
+            st, goal = _introduce(st, goal)
         return Obligation(
             id=f"O{self.count}", rule=rule, branch=" / ".join(st.path) or "(top)",
             hypotheses=st.facts, goal=goal, note=note, failure=failure,
@@ -501,6 +505,22 @@ class ObligationGenerator:
         check = FlowCheck(dur, r, along)
         after = replace(after, flow_checks=after.flow_checks + (check,)).at("ode: solve")
         return self.execute(rest, (post[0], "solve") if not rest else post, after)
+
+
+def _divides(f) -> bool:
+    return any(isinstance(n, ir.BinOp) and n.op == "/" for n in nodes(f))
+
+
+def _introduce(st: State, goal: ir.Formula):
+    """``H |- A -> B`` as ``H, A |- B`` (implication right, repeated), each
+    conjunct of ``A`` a hypothesis of its own: an equivalent obligation in
+    which a division-free antecedent (x > 0 in x > 0 -> 1/x > 0) may
+    justify the goal's divisors, as the back end accepts divisors only
+    from division-free hypotheses. Used where the goal divides."""
+    while isinstance(goal, ir.Imply):
+        st = st.fact(*conjuncts(goal.left))
+        goal = goal.right
+    return st, goal
 
 
 def _is_root(n) -> bool:
