@@ -31,6 +31,7 @@ import time
 from typing import Dict, List, Optional
 
 from . import checker
+from . import options as opts
 from .backends import solvers, worker, z3backend
 from .errors import DrillsmtError
 from .frontend.elaborate import elaborate
@@ -40,7 +41,7 @@ from .logic.rules import generate
 from .results import Query
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ENCODINGS = os.path.join(ROOT, "encodings")
+ENCODINGS = opts.ENCODINGS       # the checkout's models, or the installed ones
 VERDICTS = ["proved", "refuted", "unproved", "unknown", "unsupported", "error"]
 
 
@@ -163,7 +164,7 @@ def expectations(folder: str) -> Dict[str, str]:
     return out
 
 
-def scoreboard(folder: str, timeout: float, only=None) -> dict:
+def scoreboard(folder: str, timeout: float, only=None, deadline: float = 0.0) -> dict:
     """Verdict counts per file of ``folder`` (``only``: just these file
     names) and contradictions with its SOURCES.md."""
     expect = expectations(folder)
@@ -174,7 +175,7 @@ def scoreboard(folder: str, timeout: float, only=None) -> dict:
         if only is not None and name not in only:
             continue
         t0 = time.perf_counter()
-        rs = checker.check_file(f, timeout)
+        rs = checker.check_file(f, timeout, options=checker.Options(deadline=deadline))
         counts = {v: 0 for v in VERDICTS}
         for r in rs:
             counts[str(r.verdict)] += 1
@@ -265,10 +266,16 @@ def run(args) -> int:
         if args.corpus:
             sets += [(f, 1, "corpus") for f in sorted(glob.glob(os.path.join(args.corpus,
                                                                              "*.kyx")))]
+        budget = getattr(args, "budget", None)      # --max-seconds (progress.Budget)
+        skipped = []
         for f, reps, kind in sets:
+            if budget is not None and budget.spent:
+                skipped.append(os.path.basename(f))
+                continue
             qs = queries_of(f)
             t0 = time.perf_counter()
-            times = time_queries(qs, names, reps, args.timeout, pool)
+            limit = budget.cap(args.timeout) if budget is not None else args.timeout
+            times = time_queries(qs, names, reps, max(limit, 0.01), pool)
             print(f"bench: {os.path.basename(f)}: {len(qs)} obligations x {len(names)} solvers "
                   f"x {reps}: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
             for (entry, oid, rule, _), t in zip(qs, times):
@@ -276,8 +283,18 @@ def run(args) -> int:
                              "id": oid, "rule": rule, "times": t})
     finally:
         pool.close()
-    board = scoreboard(args.corpus, 10.0) if args.corpus else None
-    floor = None if args.no_floor else floor_ratio()
+    spent = budget is not None and budget.spent
+    board = scoreboard(args.corpus, 10.0, deadline=budget.deadline if budget else 0.0) \
+        if args.corpus and not spent else None
+    floor = None if args.no_floor or (budget is not None and budget.spent) else floor_ratio()
+    undone = bool(skipped) or bool(args.corpus and board is None) \
+        or (not args.no_floor and floor is None)
+    if undone:
+        print(f"bench: --max-seconds spent: not timed (reason: budget): "
+              f"{', '.join(skipped) or 'nothing'}"
+              f"{'' if board or not args.corpus else '; no corpus scoreboard'}"
+              f"{'' if floor or args.no_floor else '; no import-floor ratio'}",
+              file=sys.stderr)
     bad = disagreements(rows, names)
     per_model = _totals([r for r in rows if r["kind"] == "model"], names, "file")
     per_corpus = _totals([r for r in rows if r["kind"] == "corpus"], names, "file")
@@ -308,7 +325,9 @@ def run(args) -> int:
         print(f"DISAGREEMENT: {b}", file=sys.stderr)
     for c in flags:
         print(f"CONTRADICTION: {c}", file=sys.stderr)
-    return 1 if bad or flags else 0
+    if bad or flags:
+        return 1
+    return 3 if undone else 0
 
 
 def _markdown(doc, names, rows) -> List[str]:

@@ -162,6 +162,10 @@ def check_text(text: str, file: str = "<string>", timeout: Optional[float] = Non
             if isinstance(e, ir.BrokenEntry):     # not read: an error, the others go on
                 out.append(EntryResult(file, e.name, Verdict.ERROR, 0.0, e.message))
                 continue
+            if options.left() == 0:               # --max-seconds spent: not checked
+                out.append(EntryResult(file, e.name, Verdict.UNKNOWN, 0.0,
+                                       f"unknown: {BUDGET} (not checked)"))
+                continue
             try:
                 out.append(check_entry(file, text, archive, e, options, pool))
             except RecursionError:
@@ -180,6 +184,7 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
     if pool is None:
         with SolverPool.of(options) as own:
             return check_entry(file, text, archive, entry, options, own)
+    options = options.within_budget()     # each phase ends by the run's deadline
     timeout = options.timeout
     t0 = time.perf_counter()
     try:
@@ -209,27 +214,35 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")
     session = z3backend.Session()
-    ok, results, notes, _ = _solve_goals(goals, timeout, session, pool)
-    bounded = _once(lambda: _bounded(model, options)) if options.bmc_depth > 0 else None
-    if not ok and options.synthesis and not (bounded and bounded()[0] is not None):
+    ok, results, notes, _ = _solve_goals(goals, timeout, session, pool, deadline=options.deadline)
+    bounded = _once(lambda: _bounded(model, options.within_budget())) \
+        if options.bmc_depth > 0 else None
+    if not ok and options.synthesis and options.left() != 0 \
+            and not (bounded and bounded()[0] is not None):
         # Untrusted proposals, each re-proved by the rules; on failure the
         # entry is decided on the goals as written. Bounded model checking
         # goes first: on an unsafe model it finds the run in about a second,
         # where synthesis would spend its whole budget before giving up.
-        found = _synthesise(model, archive, text, options, session, pool, t0)
+        found = _synthesise(model, archive, text, options.within_budget(), session, pool, t0)
         if found is not None:
             generator, results, notes = found
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
-                      model.constants, options, bounded)
-    if options.sanity and decided.verdict == Verdict.PROVED:
+                      model.constants, options.within_budget(), bounded)
+    if options.sanity and decided.verdict == Verdict.PROVED and options.left() != 0:
         decided = replace(decided, sanity=_sanity(generator.sites, decided.obligations, timeout,
                                                   session, pool))
     return replace(decided, seconds=time.perf_counter() - t0,   # with replays and search
                    timeout=timeout, seed=z3backend.SEED)
 
 
-def _solve_goals(goals, timeout: float, session, pool: SolverPool, cache=None):
-    """Solve a goal tree: (ok, results, notes, solved by id)."""
+BUDGET = "budget"      # the reason of what --max-seconds left undecided
+
+
+def _solve_goals(goals, timeout: float, session, pool: SolverPool, cache=None,
+                 deadline: float = 0.0):
+    """Solve a goal tree: (ok, results, notes, solved by id). ``deadline``
+    (time.monotonic(), 0: none): obligations not solved by then are
+    unknown (reason ``BUDGET``), never valid."""
     solved: Dict[str, ObligationResult] = _infeasible_branches(goals, timeout, session, pool)
     # Solve the goal tree in rounds: each round solves every obligation that
     # the tree needs next (an AnyOf's later option only once the earlier
@@ -241,8 +254,17 @@ def _solve_goals(goals, timeout: float, session, pool: SolverPool, cache=None):
         ok, results = _walk(goals, solved, needed, notes)
         if not needed:
             break
-        for ob, res in zip(needed, solve_all(needed, timeout, session, pool, cache)):
-            solved[ob.id] = res
+        step = len(needed) if not deadline else 4 * pool.jobs   # a budget: small batches
+        for k in range(0, len(needed), step):
+            batch = needed[k:k + step]
+            left = deadline - time.monotonic() if deadline else timeout
+            if left <= 0:
+                for ob in batch:
+                    solved[ob.id] = ObligationResult(ob, "unknown", 0.0, BUDGET)
+                continue
+            for ob, res in zip(batch, solve_all(batch, min(timeout, left), session, pool,
+                                                cache)):
+                solved[ob.id] = res
     return ok, results, notes, solved
 
 
@@ -279,7 +301,8 @@ def _synthesise(model, archive, text, options: opts.Options, session, pool: Solv
         if time.perf_counter() - start > options.synthesis_seconds \
                 or generated > options.synthesis_obligations:
             return None
-        ok, results, notes, solved = _solve_goals(goals, limit, session, pool, cache)
+        ok, results, notes, solved = _solve_goals(goals, limit, session, pool, cache,
+                                                  deadline=options.deadline)
         if ok:
             used = []
             for r in results:

@@ -19,7 +19,12 @@ from dataclasses import dataclass, replace
 from typing import Optional
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ENCODINGS = os.path.join(ROOT, "encodings")      # the models of ``check all``
+# the models of ``check all``: in a checkout its encodings/ (the source), in
+# an installed drillsmt the copy the wheel ships as drillsmt/models (setup.py)
+CHECKOUT = os.path.isfile(os.path.join(ROOT, "pyproject.toml")) \
+    and os.path.isdir(os.path.join(ROOT, "encodings"))
+ENCODINGS = os.path.join(ROOT, "encodings") if CHECKOUT \
+    else os.path.join(os.path.dirname(os.path.abspath(__file__)), "models")
 
 # The reader, the rules and the SMT-LIB writer recurse over the IR, and
 # chains such as a 1000-conjunct assumption or 1000 statements in sequence
@@ -81,7 +86,8 @@ class Options:
     ``ignore_annotations``: check as if there were no ``@invariant``
     annotations and no Tactic.
     ``report_dir`` / ``certificate``: where the command writes them (None:
-    not written); the checker never reads them.
+    not written); the checker never reads them. ``deadline``: the run's
+    budget (``check --max-seconds``), see ``within_budget``.
     """
     timeout: float = DEFAULT_TIMEOUT
     search: float = SEARCH_SECONDS
@@ -103,6 +109,30 @@ class Options:
     ignore_annotations: bool = False
     report_dir: Optional[str] = None
     certificate: Optional[str] = None
+    # the whole run's wall-clock budget (``--max-seconds``): a time.monotonic()
+    # instant after which nothing new is solved; what is left is unknown
+    # (reason: budget). 0: no budget.
+    deadline: float = 0.0
+
+    def left(self) -> Optional[float]:
+        """Seconds left of the run's budget (None: no budget; 0 when spent)."""
+        if not self.deadline:
+            return None
+        import time
+        return max(0.0, self.deadline - time.monotonic())
+
+    def within_budget(self) -> "Options":
+        """A copy whose per-phase caps (timeout, search, BMC, replays,
+        synthesis) end no later than the budget does."""
+        left = self.left()
+        if left is None:
+            return self
+        cap = max(left, 0.01)
+        return replace(self, timeout=min(self.timeout, cap), search=min(self.search, left),
+                       bmc_seconds=min(self.bmc_seconds, cap),
+                       bmc_timeout=min(self.bmc_timeout, cap),
+                       replay_budget=min(self.replay_budget, left),
+                       synthesis_seconds=min(self.synthesis_seconds, left))
 
     def __post_init__(self):
         # programming errors, not user errors: the commands check their

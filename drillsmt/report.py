@@ -186,6 +186,39 @@ def entry_text(r: EntryResult, verbose: bool = False) -> str:
     return "\n".join(lines)
 
 
+def entry_line(r: EntryResult, report: Optional[str] = None) -> str:
+    """One line per entry, the default output of ``check``: verdict,
+    seconds, obligations, file and entry; for an entry not proved the first
+    failing (or undecided) obligation and where to see more (``report``: the
+    entry's report page; else the counterexample is shown by ``-v``). An
+    error's message follows on indented lines (it may carry a caret)."""
+    n = len(r.obligations)
+    what = f"{r.file}: {r.entry}" if r.entry else r.file
+    head = f"{str(r.verdict).upper():<11} {r.seconds:7.2f} s {n:5d} obligation{'s' if n != 1 else ' '}  {what}"
+    if r.verdict == Verdict.PROVED:
+        vac = "  [VACUOUS: see sanity with -v]" if r.sanity is not None and r.sanity.vacuous else ""
+        return head + vac
+    if r.verdict == Verdict.ERROR:
+        return head + "\n" + _indent(r.message)
+    first = explain.failing(r)
+    c = r.counterexample
+    broken = f"a real run violates `{_trim(c.violated, 60)}`" \
+        if c is not None and c.genuine and c.violated else ""
+    if first is not None and (c is None or c.obligation == first.obligation.id):
+        ob = first.obligation
+        why = broken or _trim(first.reason or str(first.status), 70)
+        bits = [f"{ob.id} {ob.rule} on {_trim(_compact(ob.branch), 60)}: {why}"]
+    elif broken:       # BMC's run: no obligation of its own
+        bits = [f"{broken} ({c.branch})"]
+    else:
+        bits = [_trim(r.message, 120)]
+    if report is not None:
+        bits.append(f"report: {report}")
+    elif c is not None:
+        bits.append(("counterexample" if c.genuine else "solver's model") + ": -v")
+    return head + " -- " + "; ".join(bits)
+
+
 def _model_is_run_start(c) -> bool:
     """Do the model's symbols as written hold the replayed run's start? (A
     refutation found by replaying a loop step starts from the step's

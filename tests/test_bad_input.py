@@ -97,7 +97,7 @@ def test_one_run_over_good_and_bad_files(tmp_path):
     p = subprocess.run([sys.executable, "-m", "drillsmt", "check", "--search", "0",
                         str(good), str(refuted)], cwd=ROOT, capture_output=True, text=True,
                        timeout=300)
-    assert p.returncode == 1 and "verdict: PROVED" in p.stdout and "REFUTED" in p.stdout
+    assert p.returncode == 1 and "\nPROVED " in "\n" + p.stdout and "REFUTED" in p.stdout
 
 
 # ------------------------------------------------------------- deep input
@@ -125,4 +125,4 @@ def test_nesting_beyond_the_limit_is_an_error_not_a_crash(tmp_path, capsys):
     code, out, err = run_cli(capsys, "check", str(f), str(ENCODINGS / "1-basic-motion.kyx"))
     assert code == 2 and "Traceback" not in out + err
     assert f"{f}: the archive is nested too deeply for drillsmt" in out
-    assert "verdict: PROVED" in out            # the next file is still checked
+    assert "\nPROVED " in out                  # the next file is still checked

@@ -136,7 +136,7 @@ def test_text_and_report_index_record_how_it_was_proved(tmp_path, capsys):
     from drillsmt import cli
     src = tmp_path / "inc.kyx"
     src.write_text(SMALL)
-    code = cli.main(["check", str(src), "--timeout", "4", "--search", "0",
+    code = cli.main(["check", str(src), "--timeout", "4", "--search", "0", "-v",
                      "--report", str(tmp_path / "rep")])
     out = capsys.readouterr().out
     assert code == 1

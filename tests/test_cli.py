@@ -18,7 +18,7 @@ def run(*args, cwd=ROOT):
 
 
 def test_check_all_proves_the_four_models():
-    code, out, err = run("check", "all")
+    code, out, err = run("check", "all", "-v")
     assert code == 0, out + err
     assert out.count("verdict: PROVED") == 4
     assert "total: 4 entries: 4 proved" in out
@@ -108,7 +108,7 @@ def test_other_files_are_still_checked_after_a_bad_one(tmp_path):
     bad = write(tmp_path, "bad.kyx", "ArchiveEntry")
     code, out, _ = run("check", bad, str(ROOT / "encodings" / "1-basic-motion.kyx"))
     assert code == 2
-    assert "verdict: PROVED" in out
+    assert "\nPROVED " in out
 
 
 def test_usage_errors_exit_2():

@@ -32,7 +32,9 @@ def test_the_parsers_are_built_without_an_engine():
     assert not loaded, sorted(loaded)
     engines = {m for m in mods if m.startswith("drillsmt.")
                and not m.startswith(("drillsmt.commands", "drillsmt.cli"))}
-    assert engines <= {"drillsmt.options", "drillsmt.results", "drillsmt.errors"}, engines
+    # progress: the --max-seconds argument and the (lazily imported) bar
+    assert engines <= {"drillsmt.options", "drillsmt.results", "drillsmt.errors",
+                       "drillsmt.progress"}, engines
 
 
 def test_check_imports_neither_hypothesis_nor_the_plotting_stack():

@@ -69,7 +69,7 @@ LAYER = {
     "report": "top", "explain": "top", "cli": "top", "__main__": "top",
     "export": "top", "certificate": "top", "mutate": "top", "bench": "top",
     "simulation": "top", "bounded": "top", "fuzzing": "top",
-    "commands.*": "top",
+    "commands.*": "top", "junit": "top", "progress": "top",
 }
 
 # ------------------------------------------------------------ trusted core

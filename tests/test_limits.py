@@ -138,7 +138,7 @@ def test_ctrl_c_stops_cleanly_and_prints_what_was_decided(tmp_path):
     while time.time() < deadline:         # wait until model 1 is decided
         line = p.stdout.readline()
         out += line
-        if line.startswith("   ") and "obligations, solver time" in line:
+        if line.startswith("PROVED "):
             break
     time.sleep(1.0)                        # now inside the hard query
     p.send_signal(signal.SIGINT)

@@ -156,7 +156,7 @@ def test_unwritable_report_dir_exits_2(capsys, tmp_path, make):
 
 
 def test_terminal_short_version(capsys):
-    code, out, _ = check(capsys, ENCODINGS / "flawed" / "1-brake-half-B.kyx")
+    code, out, _ = check(capsys, ENCODINGS / "flawed" / "1-brake-half-B.kyx", "-v")
     assert code == 1
     assert "replay: genuine counterexample:" in out
     assert "violated along the run: `vel^2/(2*B) <= d - pos`" in out

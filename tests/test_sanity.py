@@ -225,7 +225,7 @@ def test_flag_in_verdict_line_json_and_report(tmp_path, capsys):
     sa = doc["results"][0]["sanity"]
     assert sa["vacuous"] is True and len(sa["flags"]) == 1 and "?x < 0" in sa["flags"][0]
     assert {i["check"]: i["status"] for i in sa["items"]}["test"] == "vacuous"
-    cli.main(["check", str(f), "--report", str(tmp_path / "out")])
+    cli.main(["check", str(f), "--report", str(tmp_path / "out"), "-v"])
     out = capsys.readouterr().out
     [line] = [ln for ln in out.splitlines() if "verdict:" in ln]
     assert "PROVED" in line and "VACUOUS" in line

@@ -4,7 +4,9 @@ measured and written).
 
 Exit codes: 0 done, no contradiction and no disagreement; 1 some solvers
 disagree on an obligation or a verdict contradicts SOURCES.md; 2 usage
-error or an unwritable output folder; 130 interrupted.
+error or an unwritable output folder; 3 ``--max-seconds`` was spent before
+everything was timed (what was not is named; reason: budget); 130
+interrupted.
 
 What it must never do: decide a verdict (the checker does) or change one
 to make the scoreboard agree.
@@ -16,6 +18,7 @@ import argparse
 import os
 
 from .. import options as opts
+from .. import progress
 from . import common
 
 
@@ -36,6 +39,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-floor", action="store_true",
                    help="skip timing check all against the import floor")
     p.add_argument("--no-plot", action="store_true", help="no PNG")
+    progress.add_argument(p)
     return p
 
 
@@ -44,6 +48,9 @@ def run(args) -> int:
         return common.error("--repeats must be at least 1")
     if args.timeout <= 0:
         return common.error("--timeout must be positive")
+    if args.max_seconds < 0:
+        return common.error("--max-seconds must be 0 or more")
+    args.budget = progress.Budget(args.max_seconds)
     for m in args.models or []:
         if not os.path.isfile(m):
             return common.error(f"{m}: no such file")

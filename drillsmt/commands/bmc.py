@@ -12,6 +12,11 @@ What it must never do: say "proved". "No counterexample up to depth K" is a
 bounded search, and is printed as such; a run is printed only once the
 rigorous re-execution confirmed it.
 
+Each depth's result is printed as it completes; on a terminal a progress
+bar shows the depths (never with ``--json``). ``--max-seconds S`` bounds
+the whole command: the search stops when it is spent, and what it did not
+settle is unknown (reason: budget), exit 3.
+
 Exit codes: 0 no counterexample up to K (with ``--reach``: a witness was
 found); 1 a confirmed counterexample (with ``--reach``: no witness up to K);
 2 usage error, unreadable input or parameters, a goal that does not parse
@@ -26,6 +31,7 @@ import json
 from fractions import Fraction
 
 from .. import options as opts
+from .. import progress
 from ..errors import DrillsmtError, Unsupported
 from . import common
 
@@ -54,6 +60,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="overall time cap per entry (default: none)")
     p.add_argument("--plot", metavar="PNG", help="plot the run found (first entry with one)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
+    progress.add_argument(p)
     return p
 
 
@@ -78,9 +85,19 @@ def with_assumptions(model, extra):
     return replace(model, problem=f)
 
 
-def _text(path, model, r, reach) -> str:
+def _depth_line(row) -> str:
+    extra = f" ({row['note']})" if "note" in row else ""
+    pinned = f", {row['pinned_tries']} pinned tries" if "pinned_tries" in row else ""
+    return (f"   depth {row['depth']}: {row['status']} in {row['seconds']:.3f} s, "
+            f"{row['rounds']} round{'s' if row['rounds'] != 1 else ''}{pinned}{extra}")
+
+
+def _text(path, model, r, reach, depths: bool = True) -> str:
+    """The entry's result; ``depths``: with a line per depth (False: they
+    were printed as each completed)."""
     from ..dynamics import bmc
-    lines = [f"== {model.name}  [{path}]", f"   bmc: {r.explanation}  ({r.seconds:.2f} s)"]
+    lines = [f"== {model.name}  [{path}]"] if depths else []
+    lines.append(f"   bmc: {r.explanation}  ({r.seconds:.2f} s)")
     if r.status == bmc.FOUND:
         lines.append("   initial state: " + ", ".join(f"{k} = {_show(v)}" for k, v in r.start))
         chosen = [f"{d[1]} := {_show(d[2])}" for d in r.decisions if d[0] == "any"]
@@ -96,11 +113,8 @@ def _text(path, model, r, reach) -> str:
         fin = dict(r.final)
         lines.append(f"   the run {what}: " + ", ".join(f"{k} = {_short(fin[k])}" for k in sorted(fin)
                                                         if k in model.state_vars))
-    for row in r.per_depth:
-        extra = f" ({row['note']})" if "note" in row else ""
-        pinned = f", {row['pinned_tries']} pinned tries" if "pinned_tries" in row else ""
-        lines.append(f"   depth {row['depth']}: {row['status']} in {row['seconds']:.3f} s, "
-                     f"{row['rounds']} round{'s' if row['rounds'] != 1 else ''}{pinned}{extra}")
+    if depths:
+        lines += [_depth_line(row) for row in r.per_depth]
     if r.divisors:
         lines.append(f"   (closed forms assume {', '.join(r.divisors)} non-zero)")
     return "\n".join(lines)
@@ -125,8 +139,9 @@ def _show(v) -> str:
 def run(args) -> int:
     if args.depth < 0:
         return common.error("--depth must be 0 or more")
-    if args.timeout <= 0 or args.seconds < 0:
-        return common.error("--timeout must be positive and --seconds 0 or more")
+    if args.timeout <= 0 or args.seconds < 0 or args.max_seconds < 0:
+        return common.error("--timeout must be positive, --seconds and --max-seconds 0 or more")
+    budget = progress.Budget(args.max_seconds)
     if args.initial and args.params is None:
         return common.error("--initial needs --params")
     from ..dynamics import bmc
@@ -137,6 +152,14 @@ def run(args) -> int:
     try:
         models = common.models(args.file, args.entry)
         for model in models:
+            if budget.spent:         # --max-seconds: the entries left are not searched
+                r = bmc.BmcResult(bmc.INCONCLUSIVE, 0, f"unknown (reason: {progress.BUDGET}): "
+                                                       f"not searched")
+                results.append((model, r))
+                code = EXIT_UNDECIDED if code == EXIT_OK else code
+                if not args.json:
+                    print(_text(args.file, model, r, None), flush=True)
+                continue
             reach = _formula(args.reach, model, "--reach") if args.reach else None
             extra = [_formula(args.assume, model, "--assume")] if args.assume else []
             if args.params is not None:
@@ -147,11 +170,25 @@ def run(args) -> int:
                     fixed.update(pset.initial)
                 extra += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted(fixed.items())
                           if k in model.constants or k in model.state_vars]
+            if not args.json:        # each depth's line as it completes
+                print(f"== {model.name}  [{args.file}]", flush=True)
+            bar = progress.Progress(args.depth + 1, "bmc depth", progress.shown(args.json))
+
+            def depth_done(row, bar=bar):
+                bar.step(status=f"depth {row['depth']}: {row['status']}")
+                if not args.json:
+                    bar.print(_depth_line(row))
             try:
-                r = bmc.run(with_assumptions(model, extra), args.depth, reach, args.timeout, args.seconds,
-                            pin=args.params is None)
+                with bar:
+                    r = bmc.run(with_assumptions(model, extra), args.depth, reach, args.timeout,
+                                budget.cap(args.seconds), pin=args.params is None,
+                                on_depth=depth_done)
             except Unsupported as e:
                 r = bmc.BmcResult(bmc.INCONCLUSIVE, 0, f"unsupported: {e.construct}")
+            if r.status == bmc.INCONCLUSIVE and budget.spent:
+                from dataclasses import replace
+                r = replace(r, explanation=f"unknown (reason: {progress.BUDGET}, --max-seconds "
+                                           f"{args.max_seconds:g} spent): {r.explanation}")
             results.append((model, r))
             if r.status == bmc.FOUND:
                 c = EXIT_OK if reach is not None else EXIT_FOUND
@@ -167,7 +204,7 @@ def run(args) -> int:
                 plot(model, r.trace, args.plot)
                 plotted = True
             if not args.json:
-                print(_text(args.file, model, r, reach), flush=True)
+                print(_text(args.file, model, r, reach, depths=False), flush=True)
     except DrillsmtError as e:
         return common.error(e)
     except BrokenPipeError:       # output piped into head & co.: stop quietly

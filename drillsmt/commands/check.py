@@ -28,6 +28,7 @@ import sys
 import time
 
 from .. import options as opts
+from .. import progress
 from . import common
 
 
@@ -38,7 +39,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON document")
     c.add_argument("--timeout", type=float, default=opts.DEFAULT_TIMEOUT, metavar="SECONDS",
                    help="solver time limit per obligation (default 10)")
-    c.add_argument("-v", "--verbose", action="store_true", help="do not shorten branch names")
+    c.add_argument("-v", "--verbose", action="count", default=0,
+                   help="per entry its obligation table, notes, sanity and counterexample "
+                        "(-vv: and do not shorten branch names)")
+    c.add_argument("-q", "--quiet", action="store_true",
+                   help="print only the summary line")
+    c.add_argument("--junit", metavar="FILE",
+                   help="also write the verdicts as JUnit XML (one testcase per entry) for CI")
+    progress.add_argument(c)
     c.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
                    help="solve obligations in N worker processes (default 1; 0: one per core)")
     c.add_argument("--search", type=float, default=opts.SEARCH_SECONDS, metavar="SECONDS",
@@ -72,7 +80,8 @@ def options_of(args) -> opts.Options:
                         memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
-                        report_dir=args.report, certificate=args.certificate)
+                        report_dir=args.report, certificate=args.certificate,
+                        deadline=progress.Budget(args.max_seconds).deadline)
 
 
 def _usage(args):
@@ -87,6 +96,10 @@ def _usage(args):
         return "--bmc must be 0 or more"
     if args.memory < 0:
         return "--memory must be 0 or more"
+    if args.max_seconds < 0:
+        return "--max-seconds must be 0 or more"
+    if args.quiet and args.verbose:
+        return "-q and -v exclude each other"
     return None
 
 
@@ -107,6 +120,12 @@ def run(args) -> int:
             certificate.prepare(args.certificate)
         except certificate.CertificateError as e:
             return common.error(e)
+    if args.junit is not None:
+        from .. import junit
+        try:
+            junit.prepare(args.junit)
+        except junit.JUnitError as e:
+            return common.error(e)
     if args.solver != "portfolio" and solvers.missing(args.solver):
         return common.error(f"solver {args.solver}: {solvers.missing(args.solver)}")
     if args.solver == "portfolio":
@@ -116,14 +135,18 @@ def run(args) -> int:
     options = options_of(args)
     t0 = time.perf_counter()
     results = []
+    files = common.paths(args.paths)
+    bar = progress.Progress(len(files), "check", progress.shown(args.json))
     try:
-        with checker.SolverPool.of(options) as pool:
-            for path in common.paths(args.paths):
+        with checker.SolverPool.of(options) as pool, bar:
+            for path in files:
+                bar.status(os.path.basename(path))
                 file_results = checker.check_file(path, options=options, pool=pool)
                 results += file_results
-                if not args.json:
-                    for r in file_results:
-                        print(report.entry_text(r, args.verbose), flush=True)
+                bar.step()
+                if not args.json and not args.quiet:
+                    for k in range(len(results) - len(file_results), len(results)):
+                        bar.print(_entry(results[k], args, results[:k + 1]))
     except KeyboardInterrupt:
         # what was decided before the interrupt, then the documented code
         if args.json:
@@ -152,14 +175,46 @@ def run(args) -> int:
             return common.error(e)
         except RecursionError:
             return common.error("a model is nested too deeply to write its certificate")
-        if not args.json:
+        if not args.json and not args.quiet:
             print(f"certificate: {args.certificate} ({certified} obligations)")
+    wall = time.perf_counter() - t0
+    if args.junit is not None:
+        from .. import junit
+        try:
+            junit.write_junit(results, wall, args.junit)
+        except junit.JUnitError as e:
+            return common.error(e)
+    undecided = sum(1 for r in results if _budget(r))
+    if undecided:
+        print(f"drillsmt: --max-seconds {args.max_seconds:g} spent: {undecided} "
+              f"entr{'y' if undecided == 1 else 'ies'} unknown (reason: budget)", file=sys.stderr)
     if args.json:
         print(report.results_json(results))
+    elif args.quiet:
+        print(report.summary_text(results, wall))
     else:
-        print(report.summary_text(results, time.perf_counter() - t0))
+        print(report.summary_text(results, wall))
+        if args.junit is not None:
+            print(f"junit: {args.junit}")
         if written is not None:
             pages = sum(1 for w in written if w.endswith(".md")) - 1
             print(f"report: {os.path.join(args.report, 'index.md')} "
                   f"({pages} entry report{'s' if pages != 1 else ''})")
     return exit_code(r.verdict for r in results)
+
+
+def _budget(r) -> bool:
+    """Was ``r`` left undecided by ``--max-seconds``?"""
+    return r.verdict == r.verdict.UNKNOWN and r.message.endswith(
+        (f": {progress.BUDGET}", f"{progress.BUDGET} (not checked)"))
+
+
+def _entry(r, args, so_far) -> str:
+    """An entry as printed: one line (default), or its tables (-v, -vv)."""
+    from .. import report
+    if args.verbose:
+        return report.entry_text(r, args.verbose > 1)
+    page = None
+    if args.report is not None and r.verdict != r.verdict.PROVED:
+        page = os.path.join(args.report, report.report_names(so_far)[-1] + ".md")
+    return report.entry_line(r, page)

@@ -31,12 +31,19 @@ def paths(args) -> List[str]:
             found = sorted(glob.glob(os.path.join(ENCODINGS, "*.kyx")))
             if not found:
                 raise SystemExit(f"drillsmt: no models found in {ENCODINGS}")
-            out += [os.path.relpath(f) for f in found]
+            out += [_shown(f) for f in found]
         elif os.path.isdir(p):
             out += sorted(glob.glob(os.path.join(p, "*.kyx"))) or [p]
         else:
             out.append(p)
     return out
+
+
+def _shown(path: str) -> str:
+    """A model of ``all`` as printed: relative to the current folder when
+    it is below it (a checkout), else absolute (the installed models)."""
+    rel = os.path.relpath(path)
+    return path if rel.startswith(os.pardir) else rel
 
 
 def read_archive(path: str):

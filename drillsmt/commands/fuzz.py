@@ -6,7 +6,10 @@ model that does not prove. The engine is ``dynamics.fuzz``; this module
 reads the files, prints, writes JSON and reports.
 
 Exit codes: 0 no confirmed violation; 1 a confirmed violation; 2 usage
-error or unreadable input; 130 interrupted.
+error or unreadable input; 3 ``--max-seconds`` was spent before every entry
+was fuzzed (the bound is checked between entries: an entry's campaign, a
+few seconds, runs to its end; the entries left are listed as not fuzzed,
+reason: budget); 130 interrupted. On a terminal a bar shows the entries.
 
 What it must never do: say a model is safe. "No violation in N runs" is
 what it reports; only ``check`` proves. A violation is called real only
@@ -17,12 +20,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from typing import List
 
 from .. import options as opts
+from .. import progress
 from . import common
 
-EXIT_NONE, EXIT_FOUND = 0, 1
+EXIT_NONE, EXIT_FOUND, EXIT_UNDECIDED = 0, 1, 3
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -44,6 +49,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         f"postcondition: LANES random runs in one vectorised simulation, "
                         f"candidates confirmed one by one (default {opts.FUZZ_LANES}; 0: "
                         f"Hypothesis only)")
+    progress.add_argument(p)
     return p
 
 
@@ -123,6 +129,9 @@ def run(args) -> int:
     if args.examples < 0 or args.batch < 0 or args.depth < 1 or not (args.examples or args.batch):
         return common.error("--depth must be at least 1, --examples and --batch at least 0, "
                             "and not both 0")
+    if args.max_seconds < 0:
+        return common.error("--max-seconds must be 0 or more")
+    budget = progress.Budget(args.max_seconds)
     from ..dynamics import fuzz as fz         # Hypothesis and numpy: only for this command
     if args.report is not None:
         from ..report import ReportError, prepare_dir
@@ -130,21 +139,42 @@ def run(args) -> int:
             prepare_dir(args.report)
         except ReportError as e:
             return common.error(e)
-    results, rc = [], EXIT_NONE
+    results, rc, left_out = [], EXIT_NONE, []
+    bar = progress.Progress(None, "fuzz", progress.shown(args.json))
     try:
         for path, model in common.each_model(args.paths):
+            if budget.spent:         # --max-seconds: the entries left are not fuzzed
+                left_out.append({"file": path, "entry": model.name, "verdict": "unknown",
+                                 "reason": progress.BUDGET})
+                if not args.json:
+                    bar.print(f"== {model.name}  [{path}]\n   not fuzzed: unknown "
+                              f"(reason: {progress.BUDGET})")
+                continue
+            bar.status(model.name)
             r = fz.fuzz_campaign(model, args.examples, args.seed, args.depth, path, args.batch)
+            bar.step()
             results.append(r)
             if r.violation is not None and r.violation.confirmed:
                 rc = EXIT_FOUND
                 if args.report is not None:
                     _report(model, r, args.report)
             if not args.json:
-                print(result_text(r), flush=True)
+                bar.print(result_text(r))
     except common.DrillsmtError as e:
         return common.error(e)
     except KeyboardInterrupt:
         return common.interrupted()
+    finally:
+        bar.close()
     if args.json:
-        print(json.dumps({"results": [result_json(r) for r in results]}, sort_keys=True))
+        doc = {"results": [result_json(r) for r in results]}
+        if left_out:
+            doc["not_fuzzed"] = left_out
+        print(json.dumps(doc, sort_keys=True))
+    if left_out:
+        print(f"drillsmt fuzz: --max-seconds {args.max_seconds:g} spent: {len(left_out)} "
+              f"entr{'y' if len(left_out) == 1 else 'ies'} not fuzzed (reason: budget)",
+              file=sys.stderr)
+        if rc == EXIT_NONE:
+            rc = EXIT_UNDECIDED
     return rc

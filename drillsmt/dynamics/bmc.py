@@ -570,11 +570,12 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
 
 def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         timeout: float = QUERY_TIMEOUT, seconds: float = 0.0, min_depth: int = 0,
-        pin: bool = True) -> BmcResult:
+        pin: bool = True, on_depth=None) -> BmcResult:
     """Search for a run of depth ``min_depth`` .. ``depth`` that violates the
     postcondition (``reach`` None) or ends in ``reach``. ``seconds``: an
     overall cap (0: none); ``timeout``: per query over symbolic constants;
-    ``pin``: where that query is not decided, try ``pin_schedule``."""
+    ``pin``: where that query is not decided, try ``pin_schedule``;
+    ``on_depth(row)``: called with each depth's row as it completes."""
     t0 = time.perf_counter()
     deadline = t0 + seconds if seconds else 0.0
     parts = problem_parts(model.problem)
@@ -616,6 +617,8 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         if note and status != "found":
             row["note"] = note
         per_depth.append(row)
+        if on_depth is not None:
+            on_depth(row)
         if status == "found":
             start, decisions, steps, final, how, violated = found
             tr = _float_trace(program, start, decisions)

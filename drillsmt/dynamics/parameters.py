@@ -20,9 +20,9 @@ from fractions import Fraction
 from typing import Dict, Optional, Tuple
 
 from ..errors import DrillsmtError
+from ..options import ENCODINGS
 
-DEFAULT_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
-    os.path.abspath(__file__)))), "encodings", "parameters.toml")
+DEFAULT_FILE = os.path.join(ENCODINGS, "parameters.toml")   # the checkout's or the package's
 
 
 class ParameterError(DrillsmtError):
