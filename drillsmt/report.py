@@ -192,7 +192,7 @@ def entry_line(r: EntryResult, report: Optional[str] = None) -> str:
     failing (or undecided) obligation and where to see more (``report``: the
     entry's report page; else the counterexample is shown by ``-v``). An
     error's message follows on indented lines (it may carry a caret)."""
-    n = len(r.obligations)
+    n = sum(1 for o in r.obligations if o.used)      # taken (alternatives tried: -v)
     what = f"{r.file}: {r.entry}" if r.entry else r.file
     head = f"{str(r.verdict).upper():<11} {r.seconds:7.2f} s {n:5d} obligation{'s' if n != 1 else ' '}  {what}"
     if r.verdict == Verdict.PROVED:
