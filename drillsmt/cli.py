@@ -1,14 +1,17 @@
 """Command line: builds the parser from ``drillsmt.commands`` and dispatches.
 
-    python -m drillsmt check all | PATH... [--json] [--timeout S] [-v] [-j N] [--bmc K] [--report DIR]
+    python -m drillsmt check all | PATH... [--json] [--timeout S] [-v|-vv|-q] [-j N] [--bmc K]
+                       [--report DIR] [--junit FILE] [--max-seconds S]
                        [--certificate FILE] [--solver z3|cvc5|yices|portfolio] [--memory MB]
                        [--no-synthesis] [--ignore-annotations]
     python -m drillsmt export PATH... --smt2 DIR
-    python -m drillsmt bench [--corpus DIR] [-n N] [--timeout S] [--out DIR]
-    python -m drillsmt mutate FILE [--timeout S] [--json]
+    python -m drillsmt bench [--corpus DIR] [-n N] [--timeout S] [--out DIR] [--max-seconds S]
+    python -m drillsmt mutate FILE [--timeout S] [--json] [--max-seconds S]
     python -m drillsmt fuzz PATH... [--examples N] [--seed S] [--depth K] [--json] [--report DIR]
+                       [--max-seconds S]
     python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
     python -m drillsmt bmc PATH [--depth K] [--reach F] [--assume F] [--params [TOML] [--initial]] [--plot PNG] [--json]
+                       [--max-seconds S]
     python -m drillsmt upgrade FILE
 
 Each command is a module of ``drillsmt.commands`` (its parser, its run, its

@@ -67,3 +67,17 @@ def problem(pvars: str, formula: str, defs: str = "") -> str:
     d = f"Definitions\n{defs}\nEnd.\n" if defs else ""
     return (f'ArchiveEntry "t"\n{d}ProgramVariables\n{pvars}\nEnd.\n'
             f"Problem\n{formula}\nEnd.\nEnd.\n")
+
+
+# ------------------------------------------------------------ slow tests
+SLOW_LIST = Path(__file__).with_name("slow.txt")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests of tests/slow.txt slow (measured there), before
+    ``-m "not slow"`` deselects."""
+    names = {line.split("#")[0].strip() for line in SLOW_LIST.read_text().splitlines()} - {""}
+    for item in items:
+        if item.nodeid in names or item.nodeid.split("[")[0] in names:
+            item.add_marker(pytest.mark.slow)

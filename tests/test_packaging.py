@@ -4,10 +4,13 @@ folder outside the checkout. Every command must start (``--help``) and
 ``check all`` must find the models the wheel ships (package data built from
 encodings/).
 
-To stay fast and work offline, the venv sees the machine's installed
-packages (``--system-site-packages``: the runtime dependencies, already
-here) and drillsmt is installed with ``--no-deps``; the test then checks
-that every runtime dependency it imports is declared in pyproject.toml.
+To stay fast and work offline, drillsmt is installed with ``--no-deps`` and
+the venv sees the packages of the interpreter running the tests (the
+runtime dependencies, already installed: a ``.pth`` file appends that
+interpreter's site-packages after the venv's own, like
+``--system-site-packages`` but also when the tests run in a venv
+themselves, as in .ci/run); a separate test checks that every package the
+code imports is declared in pyproject.toml.
 """
 
 from __future__ import annotations
@@ -50,18 +53,35 @@ def installed(tmp_path_factory):
     assert p.returncode == 0, p.stdout + p.stderr
     [wheel] = list(wheels.glob("drillsmt-*.whl"))
     env_dir = base / "venv"
-    venv.EnvBuilder(system_site_packages=True, with_pip=False).create(env_dir)
+    venv.EnvBuilder(with_pip=False).create(env_dir)
     py = env_dir / "bin" / "python"
+    _see_our_packages(py)
     p = _run([sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps",
               "--ignore-installed", "-q", str(wheel)], cwd=base)
     if p.returncode != 0 and "no such option: --python" in p.stderr:   # pip < 22.3
-        venv.EnvBuilder(system_site_packages=True, with_pip=True, clear=True).create(env_dir)
+        venv.EnvBuilder(with_pip=True, clear=True).create(env_dir)
+        _see_our_packages(py)
         p = _run([str(py), "-m", "pip", "install", "--no-deps", "--ignore-installed", "-q",
                   str(wheel)], cwd=base)
     assert p.returncode == 0, p.stdout + p.stderr
     away = base / "elsewhere"
     away.mkdir()
     return py, away
+
+
+def _see_our_packages(py):
+    """The venv at ``py`` sees, after its own packages, those of the
+    interpreter running the tests (its drillsmt, if any, comes later than
+    the venv's own and is never imported)."""
+    import site
+    import sysconfig
+    p = _run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+             cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    ours = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"],
+            *site.getsitepackages()]
+    with open(os.path.join(p.stdout.strip(), "_machine_packages.pth"), "w") as fh:
+        fh.write("\n".join(dict.fromkeys(ours)) + "\n")
 
 
 def _clean_env():

@@ -1,5 +1,10 @@
 """``python -m drillsmt check all | PATH...``: prove the entries of .kyx
-archives and print a verdict per entry (``--json``: one JSON document).
+archives and print a verdict per entry: one line each and a summary by
+default, the obligation tables with ``-v``, the summary alone with ``-q``
+(``--json``: one JSON document; ``--junit FILE``: JUnit XML as well, see
+``drillsmt.junit``). On a terminal a progress bar runs over the files
+(``drillsmt.progress``). ``--max-seconds S`` bounds the whole run: what is
+not decided by then is unknown (reason: budget), exit 3.
 
 ``--report DIR`` also writes, for every entry that is not proved, a Markdown
 report DIR/<file-stem>--<entry>.md with PNG plots of the replayed run next
@@ -10,10 +15,10 @@ entry as one SMT-LIB script for any solver to re-check
 (``drillsmt.certificate``).
 
 Exit codes: 0 every entry proved; 1 some entry refuted or unproved; 2 usage
-error, a file that could not be read, a report folder or certificate file
-that cannot be written, or ``--solver S`` with S not installed
+error, a file that could not be read, a report folder, certificate or
+JUnit file that cannot be written, or ``--solver S`` with S not installed
 (``portfolio`` goes on without it); 3 otherwise (unknown or unsupported,
-none refuted); 130 interrupted (the entries decided before are still
+none refuted; a spent ``--max-seconds`` among them); 130 interrupted (the entries decided before are still
 printed).
 
 What it must never do: decide a verdict. The checker decides; this module
