@@ -312,3 +312,39 @@ def test_the_antecedent_becomes_hypotheses_only_where_the_goal_divides():
                    'Problem true -> [y := 1/x;] (x > 0 -> y > 0) End.\nEnd.\n')
     [c] = flatten(ObligationGenerator(model).generate())
     assert c.goal == parse_formula("x > 0 -> 1/x > 0")
+
+
+# ------------------------------------------- 6. whole-flow domains in solve
+@pytest.mark.parametrize("problem,want", [
+    # false: x = 1 is reached inside the first piece of the domain
+    ("x = 0 -> [{x' = 1 & x <= 1 | x >= 2}] x <= 1/2", "refuted"),
+    # false: a rule quantifying over all s >= 0 (not just up to the stop)
+    # would make the domain x <= 1 contradictory and prove this
+    ("x = 0 -> [{x' = 1 & x <= 1}] x <= 1/2", "refuted"),
+    # false: a rule reading the domain only at s = 0 would prove this
+    ("x = 0 -> [{x' = 1 & x <= 1 | x >= 2}] x <= 0", "refuted"),
+    # true: the gap keeps the run below 1
+    ("x = 0 -> [{x' = 1 & x <= 1 | x >= 2}] x <= 1", "proved"),
+])
+def test_the_whole_flow_domain_proves_only_what_is_true(problem, want):
+    text = f'ArchiveEntry "w"\nProgramVariables Real x; End.\nProblem {problem} End.\nEnd.\n'
+    [r] = checker.check_text(text, options=options.Options(search=0, bmc_depth=1))
+    assert str(r.verdict) == want, r.message
+
+
+def test_the_whole_flow_is_an_alternative_after_the_end_points():
+    from drillsmt.logic.obligations import AnyOf
+    from drillsmt.logic.rules import ObligationGenerator
+    model = _model('ArchiveEntry "w"\nProgramVariables Real x; End.\n'
+                   'Problem x = 0 -> [{x\' = 1 & x <= 1 | x >= 2}] x <= 1 End.\nEnd.\n')
+    goals = ObligationGenerator(model).generate()
+    [g] = [g for g in goals if isinstance(g, AnyOf)]
+    (first, ends), (second, whole) = g.options
+    assert "end points" in first and "every time" in second
+    assert any(isinstance(h, ir_forall()) for h in whole[0].hypotheses)
+    assert not any(isinstance(h, ir_forall()) for h in ends[0].hypotheses)
+
+
+def ir_forall():
+    from drillsmt.frontend import ir
+    return ir.Forall

@@ -504,7 +504,23 @@ class ObligationGenerator:
                                                 for d in rhs_divisors])
         check = FlowCheck(dur, r, along)
         after = replace(after, flow_checks=after.flow_checks + (check,)).at("ode: solve")
-        return self.execute(rest, (post[0], "solve") if not rest else post, after)
+        todo = (post[0], "solve") if not rest else post
+        ends = self.execute(rest, todo, after)
+        if rest or isinstance(dom, ir.TrueF) or has_modality(post[0]):
+            return ends
+        # KeYmaera X's solve axiom: the domain holds at every time of the
+        # flow, \forall s (0 <= s <= t -> Q(x(s))). Tried only where the
+        # end points do not suffice (the quantifier costs the solver more),
+        # and only where the flow is the last statement (no blow-up).
+        s_ = self.fresh("s")
+        at_s = st.assign({x: substitute(t, {dur: ir.Var(s_)}) for x, t in sol_s.items()}).env
+        zero = ir.Number(Fraction(0))
+        whole = ir.Forall((s_,), ir.Imply(
+            ir.And(ir.Cmp("<=", zero, ir.Var(s_)), ir.Cmp("<=", ir.Var(s_), ir.Var(dur))),
+            substitute(dom, at_s)))
+        flow = self.execute(rest, todo, after.fact(whole).at("whole flow"))
+        return [AnyOf("solve: domain", (("at the end points", tuple(ends)),
+                                        ("at every time of the flow", tuple(flow))))]
 
 
 def _divides(f) -> bool:
