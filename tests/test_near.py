@@ -348,3 +348,38 @@ def test_the_whole_flow_is_an_alternative_after_the_end_points():
 def ir_forall():
     from drillsmt.frontend import ir
     return ir.Forall
+
+
+# ---------------------------------------- 6. exponential solutions in proofs
+@pytest.mark.parametrize("problem", [
+    "x = 1 & t = 0 -> [{x' = x, t' = 1}] x <= 1 + t + t^2/2",    # e^t is above it
+    "x = 1 -> [{x' = -x}] x >= 1/2",                             # e^(-1) < 1/2
+    "x = 1 -> [{x' = -x}] x >= 1",                               # facts of a > 0 used for a < 0
+    "x = 1 & t = 0 -> [{x' = -x, t' = 1}] x >= 1 - t + t^2/4",  # fails at t = 4
+    "x = 0 & t = 0 -> [{x' = -x + 1, t' = 1}] x <= t/2",        # fails near 0
+])
+def test_exponential_solutions_never_prove_a_false_bound(problem):
+    text = f'ArchiveEntry "e"\nProgramVariables Real x; Real t; End.\nProblem {problem} End.\nEnd.\n'
+    [r] = checker.check_text(text, options=options.Options(search=0, bmc_depth=0))
+    assert r.verdict is not Verdict.PROVED, r.message
+
+
+def test_the_exponential_solution_verifies_by_differentiation():
+    """x(t) = (x0 + b/a) e^(at) - b/a solves x' = a*x + b, x(0) = x0."""
+    import sympy
+    from drillsmt.frontend.parser import parse_program
+    from drillsmt.logic.lie import to_sympy
+    from drillsmt.logic.rules import _DURATION, exp_solution
+    ode = parse_program("{x' = -2*x + b, t' = 1}")
+    sol, rates = exp_solution(dict(ode.eqs))
+    assert rates == [F(-2)]
+    T, x, b = sympy.Symbol(_DURATION, real=True), sympy.Symbol("x", real=True), \
+        sympy.Symbol("b", real=True)
+    e = to_sympy(sol["x"]).subs({sympy.Symbol(n, real=True): sympy.exp(-2 * T)
+                                for n in [str(s) for s in to_sympy(sol["x"]).free_symbols]
+                                if n.startswith("app#")})
+    assert sympy.simplify(sympy.diff(e, T) - (-2 * e + b)) == 0
+    assert sympy.simplify(e.subs(T, 0) - x) == 0
+    # a symbolic rate (c*x) or a state-dependent input is not solved here
+    assert exp_solution(dict(parse_program("{x' = c*x}").eqs)) is None
+    assert exp_solution(dict(parse_program("{x' = -x + y, y' = 1}").eqs)) is None

@@ -404,6 +404,7 @@ class ObligationGenerator:
             defined = [self.obligation(st.fact(dom_f).at("ode: defined"), "ode defined", goal,
                                        exact=False)]
 
+        exp_goals = None
         if not a.invariants:
             solution = self._solution(a)
             if solution is not None:
@@ -412,6 +413,9 @@ class ObligationGenerator:
                        for x, t in solution.items()}
                 return defined + self.solved(sol, dur, r, dom, rhs_divisors, rest, post,
                                              st.decide("ode", dur, ()))
+            expsol = exp_solution({x: rhs for x, rhs in a.eqs}) if last else None
+            if expsol is not None:
+                exp_goals = self.exp_solved(expsol, env, dom, post, st)
 
         # Derivatives are taken once per ODE in the variables' own names and
         # then instantiated: a Lie derivative commutes with substituting
@@ -448,7 +452,27 @@ class ObligationGenerator:
                                        tuple(cuts)))),)
             # annotated: the paper's strategy is cuts then dW; unannotated: dI first
             goals.append(AnyOf("ode goal", dw + di if a.invariants else di + dw))
+        if exp_goals is not None:
+            # the exponential solution, where dI and dW fail (each goal then
+            # through solve, with true facts about exp)
+            return [AnyOf("ode", (("dI or dW", tuple(goals)),
+                                  ("solve (exponential)", tuple(defined + exp_goals))))]
         return goals
+
+    def exp_solved(self, expsol, env, dom, post: Post, st: State) -> list:
+        """The postcondition after a flow solved with exponentials: the
+        state at a duration t >= 0, the domain at both ends, and for each
+        exp(a*t) the facts ``exp_facts`` (true of the real exp)."""
+        solution, rates = expsol
+        dur = self.fresh("t")
+        d = ir.Var(dur)
+        sol = {x: substitute(t, {**env, _DURATION: d}) for x, t in solution.items()}
+        after = st.assign(sol).fact(ir.Cmp(">=", d, ir.Number(Fraction(0))))
+        after = after.fact(substitute(dom, after.env))
+        for a_ in rates:
+            after = after.fact(*exp_facts(a_, d))
+        after = replace(after, exact=False).at("ode: solve (exp)")
+        return self.execute((), (post[0], "solve"), after)
 
     def di(self, st: State, a: ir.ODE, f: ir.Formula, at_start: dict, along: dict,
            dom: ir.Formula, cuts: tuple) -> list:
@@ -521,6 +545,77 @@ class ObligationGenerator:
         flow = self.execute(rest, todo, after.fact(whole).at("whole flow"))
         return [AnyOf("solve: domain", (("at the end points", tuple(ends)),
                                         ("at every time of the flow", tuple(flow))))]
+
+
+def _exp(a: Fraction, t: ir.Term) -> ir.Term:
+    return ir.FuncApp("exp", (ir.BinOp("*", ir.Number(a), t),))
+
+
+def exp_facts(a: Fraction, t: ir.Term) -> list:
+    """True facts about E = exp(z), z = a*t, for a duration t >= 0: E > 0,
+    E >= 1 + z (every real z), and with the sign of z known from a's:
+    z >= 0: E >= 1 + z + z^2/2; z <= 0: E <= 1 + z + z^2/2 (Taylor's
+    remainder z^3/6 e^c has z's sign), E * (1 - z) <= 1 (e^(-z) >= 1 - z)
+    and E <= 1."""
+    e, z = _exp(a, t), ir.BinOp("*", ir.Number(a), t)
+    one, zero = ir.Number(Fraction(1)), ir.Number(Fraction(0))
+    second = ir.BinOp("+", ir.BinOp("+", one, z),
+                      ir.BinOp("*", ir.Number(Fraction(1, 2)), ir.BinOp("^", z, ir.Number(Fraction(2)))))
+    facts = [ir.Cmp(">", e, zero), ir.Cmp(">=", e, ir.BinOp("+", one, z))]
+    if a > 0:
+        facts += [ir.Cmp(">=", e, second), ir.Cmp(">=", e, one)]
+    else:
+        facts += [ir.Cmp("<=", e, second), ir.Cmp("<=", e, one),
+                  ir.Cmp("<=", ir.BinOp("*", e, ir.BinOp("-", one, z)), one)]
+    return facts
+
+
+def exp_solution(field: Dict[str, ir.Term]):
+    """The solution of an ODE whose equations are either x' = a*x + b with
+    ``a`` a non-zero rational and ``b`` free of every evolving variable, or
+    polynomially solvable without reading those x: x(t) =
+    (x0 + b/a) exp(a t) - b/a (its derivative a(x0 + b/a) exp(a t) is
+    a*x(t) + b, its value at 0 is x0). Returns ({x: x(_DURATION)}, rates)
+    or None."""
+    xs = frozenset(field)
+    exps, rest = {}, {}
+    for x, rhs in field.items():
+        try:
+            e = to_rat(rhs, xs)
+        except NotDifferentiable:
+            return None
+        a = None
+        if not e.den and e.num.degree(x) == 1:
+            lin = {m: c for m, c in e.num.terms.items() if dict(m).get(x, 0) == 1}
+            if len(lin) == 1 and list(lin)[0] == ((x, 1),):
+                a = list(lin.values())[0]
+                b = Rat(Poly({m: c for m, c in e.num.terms.items() if m != ((x, 1),)}))
+                if b.symbols() & xs:
+                    a = None
+        if a is not None and a != 0:
+            exps[x] = (Fraction(a), to_ir(b))
+        else:
+            rest[x] = rhs
+    if not exps:
+        return None
+    for x, rhs in rest.items():
+        if term_symbols(rhs) & set(exps):
+            return None
+    out: Dict[str, ir.Term] = {}
+    if rest:
+        sol = solve_polynomial(rest, {x: ir.Var(x) for x in rest}, {x: x for x in rest})
+        if sol is None:
+            return None
+        out.update({x: to_ir(substitute_rat(e, {_T: Rat.var(_DURATION)}))
+                    for x, e in sol.items()})
+    t = ir.Var(_DURATION)
+    rates = []
+    for x, (a, b) in sorted(exps.items()):
+        shift = ir.BinOp("*", ir.Number(1 / a), b)
+        out[x] = ir.BinOp("-", ir.BinOp("*", ir.BinOp("+", ir.Var(x), shift), _exp(a, t)), shift)
+        if a not in rates:
+            rates.append(a)
+    return out, rates
 
 
 def _divides(f) -> bool:
