@@ -17,23 +17,27 @@ def run(*args, cwd=ROOT):
     return p.returncode, p.stdout, p.stderr
 
 
-def test_check_all_proves_the_four_models():
+def test_check_all_proves_the_five_models():
+    # model 5's third entry (a converse, false by design) is refuted: exit 1
     code, out, err = run("check", "all")
-    assert code == 0, out + err
-    assert out.count("verdict: PROVED") == 4
-    assert "total: 4 entries: 4 proved" in out
+    assert code == 1, out + err
+    assert out.count("verdict: PROVED") == 6 and out.count("verdict: REFUTED") == 1
+    assert "total: 7 entries: 6 proved, 1 refuted" in out
     for col in ("id", "rule", "branch", "status", "seconds"):
         assert col in out
 
 
 def test_json_document_shape():
     code, out, _ = run("check", "all", "--json")
-    assert code == 0
+    assert code == 1                  # model 5's converse entry is refuted by design
     doc = json.loads(out)
-    assert len(doc["results"]) == 4
+    assert len(doc["results"]) == 7
     for r in doc["results"]:
         assert set(r) >= {"file", "entry", "verdict", "seconds", "message", "obligations",
                           "counterexample"}
+        if "converse" in r["entry"]:
+            assert r["verdict"] == "refuted" and r["counterexample"] is not None
+            continue
         assert r["verdict"] == "proved" and r["counterexample"] is None
         for o in r["obligations"]:
             assert set(o) >= {"id", "rule", "status", "seconds"}

@@ -1,4 +1,4 @@
-"""The paper's four drill models are proved; the corpus's known-invalid
+"""The paper's four drill models and model 5 (exact drift) are proved; the corpus's known-invalid
 entries are never proved; its valid entries are never refuted."""
 
 from __future__ import annotations
@@ -10,18 +10,25 @@ from drillsmt.checker import check_file
 from drillsmt.verdict import Verdict
 
 MODELS = sorted(ENCODINGS.glob("*.kyx"))
+# model 5 has three entries: the model, a lemma, and the lemma's converse,
+# which is false by design (the new guard is strictly more permissive)
+EXPECTED = {"5-exact-drift.kyx": [Verdict.PROVED, Verdict.PROVED, Verdict.REFUTED]}
 
 
-def test_there_are_four_models():
+def test_there_are_five_models():
     assert [m.name for m in MODELS] == ["1-basic-motion.kyx", "2-angular-motion.kyx",
-                                        "3-friction.kyx", "4-time-triggered.kyx"]
+                                        "3-friction.kyx", "4-time-triggered.kyx",
+                                        "5-exact-drift.kyx"]
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
 def test_model_is_proved(path):
-    [r] = check_file(str(path))
-    assert r.verdict == Verdict.PROVED, r.message
-    assert r.obligations and all(o.status == "valid" for o in r.obligations if o.used)
+    rs = check_file(str(path))
+    assert [r.verdict for r in rs] == EXPECTED.get(path.name, [Verdict.PROVED]), \
+        [r.message for r in rs]
+    for r in rs:
+        if r.verdict == Verdict.PROVED:
+            assert r.obligations and all(o.status == "valid" for o in r.obligations if o.used)
 
 
 def _mutate(path, old, new, tmp_path):

@@ -94,13 +94,16 @@ def test_mutants_are_deterministic():
 def _frozen_parts(text):
     """What mutation must never touch: assumptions, postcondition, loop
     invariants, every ODE (equations, domain, @invariant)."""
-    [e] = parse_archive(text).entries
-    imp = e.problem
-    box = imp.right
-    loop = box.program
-    odes = [n for d in e.definitions if isinstance(d, ir.ProgramDecl) and d.body
-            for n in nodes(d.body) if isinstance(n, ir.ODE)]
-    return imp.left, box.body, loop.invariants, odes
+    out = {}
+    # by entry (model 5 has three; a mutant's text holds its own entry only)
+    for e in parse_archive(text).entries:
+        imp = e.problem
+        box = imp.right
+        loop = box.program
+        odes = [n for d in e.definitions if isinstance(d, ir.ProgramDecl) and d.body
+                for n in nodes(d.body) if isinstance(n, ir.ODE)]
+        out[e.name] = (imp.left, box.body, getattr(loop, "invariants", ()), odes)
+    return out
 
 
 @pytest.mark.parametrize("model", sorted(p.name for p in ENCODINGS.glob("*.kyx")))
@@ -110,7 +113,8 @@ def test_only_the_controller_changes(model):
     ms = mutate.mutants(str(path))
     assert ms
     for m in ms:
-        assert _frozen_parts(m.text) == original, m.description
+        mutated = _frozen_parts(m.text)
+        assert mutated and all(original[k] == v for k, v in mutated.items()), m.description
         assert m.before != m.after
         assert m.operator in mutate.OPERATORS
 

@@ -155,7 +155,7 @@ def test_braking_along_the_boundary_runs():
 
 @pytest.mark.parametrize("path", sorted(ENCODINGS.glob("*.kyx")), ids=lambda p: p.name)
 def test_the_four_models_pass_sanity(path):
-    [r] = check_file(str(path))
+    r = check_file(str(path))[0]     # model 5: its first entry is the model
     assert str(r.verdict) == "proved"
     assert not r.sanity.vacuous
     assert r.sanity.tests == r.sanity.tests_ok > 0

@@ -33,10 +33,10 @@ def _one(text, name="<test>", **kw):
 
 # ------------------------------------------------------ the paper's models
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow)
-                                  if p.name.startswith(("3", "4")) else p for p in MODELS],
+                                  if p.name.startswith(("3", "4", "5")) else p for p in MODELS],
                          ids=lambda p: p.stem)
 def test_models_without_any_annotation_are_proved(path):
-    [r] = check_file(str(path), ignore_annotations=True, **FAST)
+    r = check_file(str(path), ignore_annotations=True, **FAST)[0]   # model 5: the model
     assert r.verdict == Verdict.PROVED, r.message
 
 
