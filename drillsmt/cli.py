@@ -10,6 +10,7 @@
     python -m drillsmt simulate FILE [--params TOML] [--iterations N] [--duration S] [--plot PNG] [--json]
     python -m drillsmt bmc PATH [--depth K] [--reach F] [--assume F] [--params [TOML] [--initial]] [--plot PNG] [--json]
     python -m drillsmt upgrade FILE
+    python -m drillsmt monitor FILE --lang python|c -o DIR [--entry NAME] [--name IDENT]
 
 Each command is a module of ``drillsmt.commands`` (its parser, its run, its
 exit codes in its docstring); they share ``commands.common`` for finding

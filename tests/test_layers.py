@@ -69,6 +69,7 @@ LAYER = {
     "report": "top", "explain": "top", "cli": "top", "__main__": "top",
     "export": "top", "certificate": "top", "mutate": "top", "bench": "top",
     "simulation": "top", "bounded": "top", "fuzzing": "top",
+    "monitor": "top",       # generates runtime monitors from a model; decides nothing
     "commands.*": "top",
 }
 

@@ -14,4 +14,4 @@ does), or write a module global of another module (settings travel in an
 """
 
 # in the order of ``drillsmt --help``
-NAMES = ("check", "export", "mutate", "simulate", "fuzz", "bmc", "bench", "upgrade")
+NAMES = ("check", "export", "mutate", "simulate", "fuzz", "bmc", "bench", "upgrade", "monitor")
