@@ -358,7 +358,10 @@ def _hex(x: float) -> str:
 def _enclose(q: Fraction) -> Tuple[float, float]:
     """The tightest double interval around the rational ``q``."""
     import math
-    f = float(q)
+    try:
+        f = float(q)
+    except OverflowError:
+        raise MonitorError(f"the constant {q} is beyond the range of doubles") from None
     if Fraction(f) == q:
         return f, f
     lo = f if Fraction(f) < q else math.nextafter(f, -math.inf)

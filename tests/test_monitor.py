@@ -345,3 +345,28 @@ def test_controller_is_the_prefix_before_the_ode():
     # model 1: the plant is a choice of two flows; the controller ends before it
     m1 = monitor.controller(_model(ENCODINGS / "1-basic-motion.kyx"))
     assert "'" not in printer.program(m1.program) and m1.choices
+
+
+def test_a_guard_met_within_an_ulp_is_rejected_not_accepted(tmp_path):
+    # model 5 coasting in u only: the guard is u*T <= d - pos. In doubles
+    # 0.1*3 rounds up to the double d0 = 0.30000000000000004, the exact
+    # product of the double 0.1 and 3 lies just below it: exactly, d0 passes
+    # the guard, but the rounded product's interval straddles d0, so the
+    # float monitor cannot tell and rejects (its margin); two ulps above
+    # d0 it is certain and accepts
+    import math
+    m5 = _python_monitor(MODEL5, tmp_path, "m5")
+    ctrl = monitor.controller(_model(MODEL5))
+    d0 = 0.1 * 3
+    assert F(0.1) * 3 < F(d0)
+    pre = dict(FIG5_PRE, a2=1.0, c=1.0, Jr=1.0, T=3.0, w=0.0, pos=0.0, d=d0)
+    choice = dict(wob=0.0, u=0.1)
+    assert monitor.exact(ctrl, pre, choice) is True
+    assert m5.monitor(pre, choice) is False
+    above = dict(pre, d=math.nextafter(math.nextafter(d0, 1), 1))
+    assert m5.monitor(above, choice) is True
+    below = dict(pre, d=math.nextafter(d0, 0))         # below the exact product: rejected
+    assert monitor.exact(ctrl, below, choice) is False and m5.monitor(below, choice) is False
+    if GCC:
+        c = CMonitor(MODEL5, tmp_path, "m5")
+        assert c([(pre, choice), (above, choice), (below, choice)]) == [False, True, False]
