@@ -128,3 +128,33 @@ def test_entry_1_is_model_4_but_for_the_check():
     assert m4.problem.left == m5.problem.left               # assumptions
     assert m4.problem.right.body == m5.problem.right.body   # postcondition
     assert m4.problem.right.program.invariants == m5.problem.right.program.invariants
+
+
+NECESSITY = """ArchiveEntry "necessity"
+Definitions
+  Real a1; Real a2; Real c; Real Jr; Real d; Real T;
+End.
+ProgramVariables
+  Real pos; Real w; Real wob; Real u; Real friction; Real t;
+End.
+Problem
+  a1 > 0 & a2 > 0 & c > 0 & Jr > 0 & T > 0 & w >= 0
+  & a2*Jr*w/c + (a1*wob + a2*(u - friction)/c)*T > d - pos
+  ->
+  [ t := 0;
+    {pos' = a1*wob + a2*w, w' = (1/Jr)*(-c*w + u - friction), t' = 1 & w >= 0 & t <= T & t >= 0}
+    @invariant(pos + a2*Jr*w/c = old(pos) + a2*Jr*old(w)/c + (a1*wob + a2*(u - friction)/c)*t)
+  ] (t = END -> a2*Jr*w/c > d - pos)
+End.
+End.
+"""
+
+
+def test_the_guard_is_necessary_for_a_flow_that_lasts_the_period():
+    # exactness: when the guard fails, every flow that reaches t = T (w >= 0
+    # all along) ends with a negative margin; a flow stopped earlier by
+    # w = 0 need not (t = T/2 is not proved)
+    [r] = check_text(NECESSITY.replace("END", "T"), "<necessity>", 10.0, sanity=False)
+    assert r.verdict == Verdict.PROVED, r.message
+    [r] = check_text(NECESSITY.replace("END", "T/2"), "<necessity>", 10.0, sanity=False)
+    assert r.verdict != Verdict.PROVED

@@ -201,13 +201,17 @@ def run(args) -> int:
         return common.error(e)
     except OSError as e:
         return common.os_error(e)
-    if args.json:
-        s["file"] = args.file
-        s["trace"] = [{"time": p.time, "state": {k: float(v) for k, v in p.state},
-                       "label": p.label} for p in trace.points]
-        print(json.dumps(s, sort_keys=True))
-    else:
-        print(_text(args.file, s))
-        if args.plot:
-            print(f"   plot: {args.plot}")
-    return EXIT_OK if s["post_held"] else EXIT_VIOLATED
+    code = EXIT_OK if s["post_held"] else EXIT_VIOLATED
+    try:
+        if args.json:
+            s["file"] = args.file
+            s["trace"] = [{"time": p.time, "state": {k: float(v) for k, v in p.state},
+                           "label": p.label} for p in trace.points]
+            print(json.dumps(s, sort_keys=True))
+        else:
+            print(_text(args.file, s))
+            if args.plot:
+                print(f"   plot: {args.plot}")
+    except BrokenPipeError:             # piped into head & co.
+        return common.broken_pipe(code)
+    return code
