@@ -370,3 +370,19 @@ def test_a_guard_met_within_an_ulp_is_rejected_not_accepted(tmp_path):
     if GCC:
         c = CMonitor(MODEL5, tmp_path, "m5")
         assert c([(pre, choice), (above, choice), (below, choice)]) == [False, True, False]
+
+
+def test_cli_usage_errors(tmp_path):
+    def run(*args):
+        p = subprocess.run([sys.executable, "-m", "drillsmt", "monitor", *args], cwd=ROOT,
+                           capture_output=True, text=True)
+        return p.returncode, p.stderr
+    code, err = run(str(MODEL4), "-o", str(tmp_path), "--name", "1-bad")
+    assert code == 2 and "expected an identifier" in err
+    # the lemma of model 5 is loop- and ODE-free: there is no controller before a plant
+    code, err = run(str(MODEL5), "-o", str(tmp_path), "--entry",
+                    "Dental drill 5 lemma: the paper's check implies the exact-drift guard")
+    assert code == 2 and "no ODE" in err and "Traceback" not in err
+    code, err = run(str(MODEL5), "-o", str(tmp_path), "--entry", "nope")
+    assert code == 2 and "no entry named 'nope'" in err
+    assert list(tmp_path.iterdir()) == []
