@@ -13,6 +13,7 @@
     python -m drillsmt bmc PATH [--depth K] [--reach F] [--assume F] [--params [TOML] [--initial]] [--plot PNG] [--json]
                        [--max-seconds S]
     python -m drillsmt upgrade FILE
+    python -m drillsmt monitor FILE --lang python|c -o DIR [--entry NAME] [--name IDENT]
 
 Each command is a module of ``drillsmt.commands`` (its parser, its run, its
 exit codes in its docstring); they share ``commands.common`` for finding
