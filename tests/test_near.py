@@ -91,14 +91,14 @@ def test_closed_form_cases_split_on_the_rate():
     import sympy
     from drillsmt.dynamics.closedform import TIME, solve_cases
     c, x, v, k = sympy.symbols("c x v k", real=True)
-    cases, covered = solve_cases({"x": c * x + 1}, ["x"])
-    assert covered and len(cases) == 2
+    cases, open_ = solve_cases({"x": c * x + 1}, ["x"])
+    assert open_ == () and len(cases) == 2
     zero = cases[1]
     assert zero.zero == (("c", 0),) and sympy.expand(zero.solution["x"] - (x + TIME)) == 0
     assert cases[0].nonzero == (c,)
     # a divisor inside a product with e^(ct) is found as its factor c - 2
-    cases, covered = solve_cases({"x": (c - 2) * x + 1}, ["x"])
-    assert covered and [z.zero for z in cases] == [(), (("c", 2),)]
+    cases, open_ = solve_cases({"x": (c - 2) * x + 1}, ["x"])
+    assert open_ == () and [z.zero for z in cases] == [(), (("c", 2),)]
     # each case is a solution of its own flow (verified as the general one is)
     cases, _ = solve_cases({"x": v, "v": 1 - k * v}, ["x", "v"])
     zero = [z for z in cases if z.zero][0]
@@ -109,8 +109,8 @@ def test_a_divisor_not_affine_in_a_symbol_is_not_split():
     import sympy
     from drillsmt.dynamics.closedform import solve_cases
     c, x = sympy.symbols("c x", real=True)
-    cases, covered = solve_cases({"x": (c ** 2 - 2) * x + 1}, ["x"])
-    assert not covered and len(cases) == 1
+    cases, open_ = solve_cases({"x": (c ** 2 - 2) * x + 1}, ["x"])
+    assert open_ == (c ** 2 - 2,) and len(cases) == 1
 
 
 SAFE_RATE = """

@@ -172,8 +172,10 @@ class _Encoder:
     """The unrolling as IR formulas for z3backend; a decision script to read
     a run back from a model."""
 
-    def __init__(self, depth: int, max_depth: int, instants, m: int):
+    def __init__(self, depth: int, max_depth: int, instants, m: int, split: bool = True):
         self.depth, self.max_depth, self.instants, self.m = depth, max_depth, instants, m
+        self.split = split              # False: the general closed form only, divisors != 0
+        self.splittable = False         # some flow has cases the general form leaves out
         self.count = 0
         self.side: List[ir.Formula] = []        # exp bounds, divisor conditions
         self.divisors: Dict[str, ir.Term] = {}
@@ -220,7 +222,6 @@ class _Encoder:
                 local.append(ir.Cmp("=", ir.BinOp("*", ir.BinOp("^", base, ir.Number(
                     Fraction(-n))), inv), ir.Number(Fraction(1))))
                 return inv
-            self.divisors[printer.term(base)] = base
             return ir.BinOp("/", ir.Number(Fraction(1)),
                             ir.BinOp("^", base, ir.Number(Fraction(-n))))
         if isinstance(e, sympy.exp):
@@ -304,7 +305,16 @@ class _Encoder:
         raise Unsupported(f"bmc: cannot unroll {type(a).__name__}")
 
     def flow(self, a: ir.ODE, env, path):
-        cases, covered = _solution(a)
+        cases, open_ = _solution(a)
+        self.splittable = self.splittable or len(cases) > 1
+        for case in cases:
+            for s_, v in case.zero:
+                if v.is_Rational:
+                    self.zero_pins.setdefault(s_, Fraction(int(v.p), int(v.q)))
+        if not self.split:
+            # the general case alone, as one formula with its divisions (the
+            # caller requires every divisor non-zero)
+            cases, open_ = cases[:1], cases[0].nonzero
         key = path
         dur = ir.Var(self.fresh("dur"))
         dom = a.domain if a.domain is not None else ir.TrueF()
@@ -327,15 +337,13 @@ class _Encoder:
         # one disjunct per case of the closed form (c = 0 and c != 0 for
         # x' = c*x + b): each with its own exact solution and conditions
         alts = []
+        general = not self.split
         for case in cases:
-            for s_, v in case.zero:
-                if v.is_Rational:
-                    self.zero_pins.setdefault(s_, Fraction(int(v.p), int(v.q)))
-            local: List[ir.Formula] = []
+            local: Optional[List[ir.Formula]] = None if general else []
             conds = [ir.Cmp("=", env.get(s_, ir.Var(s_)), self.sym(v, env, zero, {}, local))
                      for s_, v in case.zero]
-            conds += [ir.Cmp("!=", self.sym(d, env, zero, {}, local), zero)
-                      for d in case.nonzero]
+            conds += [] if general else [ir.Cmp("!=", self.sym(d, env, zero, {}, local), zero)
+                                         for d in case.nonzero]
             end = state_at(case.solution, dur, local)
             eqs = [ir.Cmp("=", new[x], v) for x, v in end.items()]
             inst = []
@@ -346,12 +354,11 @@ class _Encoder:
                 else:
                     inst.append(dom_at(state_at(case.solution,
                                                 ir.BinOp("*", ir.Number(s), dur), local)))
-            alts.append(conj(conds + local + eqs + inst))
-        if not covered:
-            # runs where an unsplit divisor is zero are outside the encoding
-            for d in cases[0].nonzero:
-                t = self.sym(d, env, zero, {}, [])
-                self.divisors.setdefault(printer.term(t), t)
+            alts.append(conj(conds + (local or []) + eqs + inst))
+        # runs where an unsplit divisor is zero are outside the encoding
+        for d in open_:
+            t = self.sym(d, env, zero, {}, [])
+            self.divisors.setdefault(printer.term(t), t)
         disj = alts[0]
         for f in alts[1:]:
             disj = ir.Or(disj, f)
@@ -511,6 +518,8 @@ class _Ctx:
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = False           # some flow has an exponential solution
         self.zero_pins: Dict[str, Fraction] = {}    # a closed form's zero cases (c = 0)
+        self.splittable = False     # some closed form has cases beside the general one
+        self.possible: Dict[tuple, bool] = {}      # (constant, value) -> allowed by the assumptions
         self.queries = 0            # Z3 queries asked so far (the counted budget)
         self.budget = 0             # at most this many (0: no limit)
 
@@ -519,7 +528,7 @@ class _Ctx:
         return bool(self.budget) and self.queries >= self.budget
 
 
-def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
+def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float, split: bool = True):
     """One depth, refined until Z3 says unsat, a candidate confirms, or the
     refinements run out. Returns (status, rounds, note, found) with status
     unsat | found | inconclusive and found = (start, decisions, steps, final, how)."""
@@ -533,7 +542,7 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
         if ctx.spent:
             return "inconclusive", rounds, f"query budget ({ctx.budget} Z3 queries) spent", None
         rounds += 1
-        enc = _Encoder(j, ctx.depth, ctx.instants, TAYLOR_M[level])
+        enc = _Encoder(j, ctx.depth, ctx.instants, TAYLOR_M[level], split)
         env0 = {x: ir.Var(x) for x in ctx.names}
         f, env, script = enc.program(ctx.program, env0, ())
         goal = substitute(ctx.reach, env) if ctx.reach is not None \
@@ -541,7 +550,9 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
         hyps = [ctx.assumptions, f, goal] + enc.side
         hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted((pin or {}).items())]
         hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted(fixes.items())]
-        ctx.divisors.update(enc.divisors)
+        if split or not enc.splittable:
+            ctx.divisors.update(enc.divisors)
+        ctx.splittable = ctx.splittable or enc.splittable
         ctx.exps = ctx.exps or enc.exps > 0
         for k, v in enc.zero_pins.items():
             ctx.zero_pins.setdefault(k, v)
@@ -562,7 +573,9 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
                 continue
             return "inconclusive", rounds, f"candidate not confirmed: {note}", None
         if res.status == "valid":
-            return "unsat", rounds, note, None
+            # the general form alone leaves out a closed form's zero cases
+            settled = split or not enc.splittable
+            return ("unsat" if settled else "unsat-general"), rounds, note, None
         if res.status != "invalid" or not res.model:
             return "inconclusive", rounds, f"Z3: {res.status} ({res.reason})", None
         try:
@@ -644,6 +657,22 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
                    | (free_symbols(reach) if reach is not None else set()))
     ctx = _Ctx(model, program, assumptions, post, reach, depth, names, timeout)
     ctx.budget = max(0, queries)
+    # the zero cases of the closed forms (c = 0) that the assumptions allow:
+    # pinned first at every depth
+    zeros = []
+    if pin:
+        for n in nodes(program):
+            if isinstance(n, ir.ODE):
+                try:
+                    cases, _ = _solution(n)
+                except Unsupported:
+                    continue
+                for case in cases:
+                    for s_, v in case.zero:
+                        q = {s_: Fraction(int(v.p), int(v.q))} if v.is_Rational else None
+                        if q and s_ in model.constants and q not in zeros and \
+                                _possible(ctx, s_, q[s_]):
+                            zeros.append(q)
     if not any(isinstance(n, ir.Loop) for n in nodes(program)):
         depth = min_depth = 0       # without a loop every depth is the same query
     per_depth: List[dict] = []
@@ -652,23 +681,53 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
     open_note = ""
     for j in range(min_depth, depth + 1):
         td = time.perf_counter()
-        status, rounds, note, found = _attempt(ctx, j, None, timeout, deadline)
-        row = {"depth": j, "status": status, "rounds": rounds}
+        # first, where a closed form has a zero case (c = 0 for x' = c*x + b)
+        # the assumptions allow, that case pinned (a polynomial query, quick);
+        # then the general closed forms alone (the query Z3 finds easiest);
+        # then, where a closed form has cases, the query with every case,
+        # which alone can settle the depth
+        found = None
+        row = {"depth": j}
+        for p in zeros:
+            if (deadline and time.perf_counter() > deadline) or ctx.spent:
+                break
+            st0, _, _, found = _attempt(ctx, j, p, min(timeout, PIN_TIMEOUT), deadline)
+            row["pinned_tries"] = row.get("pinned_tries", 0) + 1
+            if st0 == "found":
+                row["pinned"] = {k: str(v) for k, v in sorted(p.items())}
+                break
+            found = None
+        if found is not None:
+            status, rounds, note = "found", 0, ""
+        else:
+            status, rounds, note, found = _attempt(ctx, j, None, timeout, deadline, split=False)
+        row.update(status=status, rounds=rounds)
         # pinning pays where exponentials with symbolic rates make the query
-        # hard; polynomial queries that Z3 cannot settle stay as hard pinned
+        # hard; polynomial queries that Z3 cannot settle stay as hard pinned.
+        # First the constants at a closed form's zero case, with every case
+        # encoded (c = 0: the exponential vanishes, the query is polynomial),
+        # then the usual schedule on the general forms
         if status == "inconclusive" and pin and ctx.exps:
-            # first the constants at a closed form's zero case (c = 0: the
-            # exponential vanishes there), then the usual schedule
-            zeros = [{k: v} for k, v in sorted(ctx.zero_pins.items()) if k in model.constants]
-            for p in zeros + pin_schedule(model.constants):
+            for p, split in [(q, False) for q in pin_schedule(model.constants) if q]:
                 if (deadline and time.perf_counter() > deadline) or ctx.spent:
                     break
-                st2, r2, n2, found = _attempt(ctx, j, p, min(timeout, PIN_TIMEOUT), deadline)
+                st2, r2, n2, found = _attempt(ctx, j, p, min(timeout, PIN_TIMEOUT), deadline,
+                                              split=split)
                 row["pinned_tries"] = row.get("pinned_tries", 0) + 1
                 if st2 == "found":
                     status = "found"
                     row["pinned"] = {k: str(v) for k, v in sorted(p.items())}
                     break
+        if status != "found" and ctx.splittable and not (
+                (deadline and time.perf_counter() > deadline) or ctx.spent):
+            st2, r2, n2, found = _attempt(ctx, j, None, timeout, deadline, split=True)
+            row["cases"] = st2
+            if st2 in ("found", "unsat"):
+                status = st2
+            elif status == "unsat-general":
+                status, note = "inconclusive", n2
+        if status == "unsat-general":       # the zero cases were not asked: open
+            status, note = "inconclusive", "a closed form's zero cases were not asked (budget)"
         row["status"] = status
         row["seconds"] = round(time.perf_counter() - td, 4)
         if note and status != "found":
@@ -718,6 +777,19 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
                      f"run ({open_note})",
                      per_depth=per_depth, divisors=tuple(sorted(ctx.divisors)),
                      seconds=time.perf_counter() - t0)
+
+
+def _possible(ctx: _Ctx, name: str, value: Fraction) -> bool:
+    """Do the assumptions allow the constant ``name`` to be ``value`` (a
+    zero case's pin; c > 0 assumed rules out c = 0)? One cheap query per
+    constant, remembered."""
+    key = (name, value)
+    if key not in ctx.possible:
+        ctx.queries += 1
+        res = z3backend.check_valid((ctx.assumptions, ir.Cmp("=", ir.Var(name), ir.Number(value))),
+                                    ir.FalseF(), 1.0)
+        ctx.possible[key] = res.status != "valid"
+    return ctx.possible[key]
 
 
 def _divisor_caveat(ctx, assumptions, constants) -> str:

@@ -169,30 +169,32 @@ def solve_cases(field: Dict[str, object], xs, depth: int = 3):
     the divisors of the general solution: the general case (every divisor
     non-zero) and, for each divisor ``d`` affine in a symbol ``s``, the case
     ``s = value`` (where d = 0), solved again with that value substituted,
-    up to ``depth`` splits deep. Returns (cases, covered) with ``covered``
-    True when the cases together cover every value of the inputs (every
-    divisor was split), or None when there is no general solution."""
+    up to ``depth`` splits deep. Returns (cases, open) with ``open`` the
+    divisors whose zeros no case covers (empty: the cases cover every value
+    of the inputs), or None when there is no general solution."""
     solved = solve_triangular(field, xs, True)
     if solved is None:
         return None
     divs = parameter_divisors(solved)
     cases = [Case((), divs, solved)]
-    covered = True
+    open_ = []
     for d in divs:
         z = _zero_of(d) if depth > 0 else None
         if z is None:
-            covered = False
+            open_.append(d)
             continue
         sym, value = z
         sub = {x: sympy.expand(e.xreplace({sym: value})) for x, e in field.items()}
+        if any(e.has(sympy.zoo, sympy.nan, sympy.oo) for e in sub.values()):
+            continue         # the right-hand side divides by it too: no run there
         inner = solve_cases(sub, xs, depth - 1)
         if inner is None:
-            covered = False
+            open_.append(d)
             continue
-        more, ok = inner
-        covered = covered and ok
+        more, deeper = inner
+        open_ += [e for e in deeper if e not in open_]
         cases += [Case(((sym.name, value),) + c.zero, c.nonzero, c.solution) for c in more]
-    return cases, covered
+    return cases, tuple(open_)
 
 
 def solve_triangular(field: Dict[str, object], xs, symbolic: bool) -> Optional[Dict[str, object]]:
