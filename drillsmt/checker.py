@@ -197,16 +197,33 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
     if options.ignore_annotations:
         from .synthesis import strip_annotations
         model = strip_annotations(model)
+    from . import composite
+    if composite.wanted(model.problem):
+        # modalities under connectives, diamonds, x': decomposed into
+        # sequents whose modal atoms come back here (check_model)
+        return composite.check(file, entry.name, model, options, pool, t0,
+                               lambda m: check_model(file, text, archive, entry.name, m,
+                                                     options, pool))
+    return check_model(file, text, archive, entry.name, model, options, pool, t0)
+
+
+def check_model(file: str, text: str, archive: ir.Archive, name: str, model,
+                options: opts.Options, pool: SolverPool,
+                t0: Optional[float] = None) -> EntryResult:
+    """The verdict of an elaborated model (``check_entry``; the composite
+    checker also asks it about each modal atom of a decomposed Problem)."""
+    timeout = options.timeout
+    t0 = time.perf_counter() if t0 is None else t0
     try:
         generator = ObligationGenerator(model)
         goals = generator.generate()
     except Unsupported as e:
-        return EntryResult(file, entry.name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
+        return EntryResult(file, name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
                            f"unsupported: {e.construct}")
     except RecursionError:
         raise                # too deep: check_text says so
     except Exception as e:  # a bug in drillsmt: say so, never "proved"
-        return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
+        return EntryResult(file, name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")
     session = z3backend.Session()
     ok, results, notes, _ = _solve_goals(goals, timeout, session, pool)
@@ -219,7 +236,7 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         found = _synthesise(model, archive, text, options, session, pool, t0)
         if found is not None:
             generator, results, notes = found
-    decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
+    decided = _decide(file, name, results, notes, time.perf_counter() - t0, model.names,
                       model.constants, options, bounded)
     if options.sanity and decided.verdict == Verdict.PROVED:
         decided = replace(decided, sanity=_sanity(generator.sites, decided.obligations, timeout,

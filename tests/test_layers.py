@@ -64,7 +64,7 @@ LAYER = {
     "dynamics.*": "dynamics",
     "synthesis.*": "synthesis",
     "verdict": "verdict",
-    "checker": "checker",
+    "checker": "checker", "composite": "checker",
     "sanity": "sanity",
     "report": "top", "explain": "top", "cli": "top", "__main__": "top",
     "export": "top", "certificate": "top", "mutate": "top", "bench": "top",
@@ -82,6 +82,7 @@ PROVING = {
     "frontend.elaborate", "frontend.walk", "frontend.printer",
     # frontend.upgrade rewrites archives for the upgrade command: not trusted
     "logic.__init__", "logic.rules", "logic.lie", "logic.obligations", "logic.poly",
+    "logic.modal", "logic.sequent", "composite",
     "backends.__init__", "backends.smtlib", "backends.z3backend", "backends.cvc5backend",
     "backends.yicesbackend", "backends.script", "backends.solvers", "backends.worker",
     "backends.pool",
@@ -106,6 +107,11 @@ PROPOSER_EDGES = {
         # proposed cuts and invariants: each is re-proved by the rules, so a
         # wrong proposal costs a proof, never soundness
         "synthesis.__init__",
+    },
+    "composite": {
+        # witness runs for diamonds: they prove or refute only through
+        # execute.confirm, called in composite.witness
+        "dynamics.bmc", "dynamics.witness",
     },
 }
 EXTERNAL = {"z3", "sympy", "mpmath", "cvc5"}

@@ -493,7 +493,9 @@ class _Elaborator:
             inner = _bind(taboo, [x for x, _ in a.eqs], f"the ODE{_at(a)}")
             dom = None
             if a.domain is not None:
-                self._no_primes(a.domain, "an ODE domain")
+                # x' in a domain reads the right-hand side (KeYmaera X's
+                # semantics; logic.modal): the box rules refuse it, the
+                # composite checker's solution axiom gives it that meaning
                 dom = self.formula(a.domain, bound, stack, inner)
             return (replace(a, eqs=tuple((x, self.term(e, bound, stack, inner)) for x, e in a.eqs),
                             domain=dom,

@@ -1,0 +1,398 @@
+"""Problems beyond ``assumptions -> [program] post``: modalities under
+``& | ! -> <->`` and quantifiers, diamonds, differential symbols ``x'``
+(trusted: part of the checker, the only place a verdict is decided).
+
+How. The Problem's ``x'`` become symbols and the modalities of loop-free
+programs with polynomial flows are removed by dL's equivalence axioms
+(``logic.modal``). What is left is
+
+- first order: the solver decides it. ``proved`` from unsat of its
+  negation; ``refuted`` from a state, read off the solver's model, at which
+  the solver shows the formula false (the negation of the closed formula
+  valid);
+- else split into sequents (``logic.sequent``). A sequent is proved by its
+  context alone, by one modal succedent ``M`` (``context -> M`` checked
+  by the ordinary pipeline, ``checker.check_model``), or by one modal
+  antecedent shown false in the context. The Problem is proved when every
+  sequent is.
+
+A refutation names a state (exact rationals) and decides *every* atom of
+one sequent there: a first-order atom exactly or by the solver on the
+closed formula; a box ``[a]P`` true by a proof of ``pin -> [a]P`` (``pin``:
+the variables equal to the state's values), false by the pipeline's
+confirmed run from that state; a diamond ``<a>P`` true by a witness run
+from the state confirmed by the rigorous executor (``dynamics.execute``),
+false by a proof of ``pin -> [a]!P``. A modal assumption that is not
+decided in that state makes the sequent undecided there: a counterexample
+never rests on a dropped assumption.
+
+A diamond in the succedent is proved by a witness only when the context
+fixes its start: the solver shows that the context implies each of its
+free symbols equal to the witness's start value.
+
+What it must never do: call anything proved that a solver did not show
+valid or the executor did not confirm; use a proposer's run (BMC,
+simulation) other than through ``execute.confirm``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from fractions import Fraction
+from typing import Callable, Dict, List, Optional, Tuple
+
+from . import options as opts
+from .backends import z3backend
+from .errors import Unsupported
+from .frontend import ir, printer
+from .frontend.walk import conj, free_symbols, has_modality, nodes, substitute
+from .logic import evaluate, modal
+from .logic.obligations import Obligation
+from .logic.sequent import Sequent, TooMany, refutes, sequents
+from .results import Value
+from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
+
+MAX_CANDIDATES = 4        # states tried per sequent to refute it
+WITNESS_DEPTH = 8         # loop iterations a BMC witness for a diamond may take
+
+
+def wanted(problem: ir.Formula) -> bool:
+    """Is ``problem`` outside what the box rules take whole? A diamond or
+    an ``x'`` anywhere, or a modality under ``| ! <-> \\exists`` or on the
+    left of ``->``."""
+    if any(isinstance(n, (ir.Diamond, ir.Differential)) for n in nodes(problem)):
+        return True
+
+    def bad(f) -> bool:
+        if not has_modality(f):
+            return False
+        if isinstance(f, ir.And):
+            return bad(f.left) or bad(f.right)
+        if isinstance(f, ir.Imply):
+            return has_modality(f.left) or bad(f.right)
+        if isinstance(f, ir.Forall):
+            return bad(f.body)
+        if isinstance(f, ir.Box):
+            return bad(f.body)
+        return True
+    return bad(problem)
+
+
+def _number(v: Fraction) -> ir.Term:
+    return ir.Number(v) if v >= 0 else ir.Neg(ir.Number(-v))
+
+
+def _pin(state: Dict[str, Fraction], names) -> ir.Formula:
+    return conj([ir.Cmp("=", ir.Var(x), _number(state.get(x, Fraction(0))))
+                 for x in sorted(names)])
+
+
+def _closed(f: ir.Formula, state: Dict[str, Fraction]) -> ir.Formula:
+    return substitute(f, {x: _number(state.get(x, Fraction(0))) for x in free_symbols(f)})
+
+
+class _Composite:
+    def __init__(self, file, name, model, options: opts.Options, subcheck: Callable):
+        self.file, self.name, self.model, self.options = file, name, model, options
+        self.subcheck = subcheck
+        self.timeout = options.timeout
+        self.results: List[ObligationResult] = []
+        self.notes: List[str] = []
+        self.unsupported: List[str] = []
+        self.unknown: List[str] = []
+        self.count = 0
+        self._approximate = False
+        self._atoms: Dict[tuple, Optional[bool]] = {}
+        self._subs: Dict[ir.Formula, EntryResult] = {}
+
+    # --------------------------------------------------------- solving
+    def valid(self, hyps, goal, rule: str, branch: str) -> Tuple[str, tuple]:
+        """Ask the solver; record the obligation. (status, model)."""
+        self.count += 1
+        ob = Obligation(id=f"C{self.count}", rule=rule, branch=branch,
+                        hypotheses=tuple(hyps), goal=goal)
+        r = z3backend.check_valid(tuple(hyps), goal, self.timeout)
+        self.results.append(ObligationResult(ob, r.status, r.seconds, r.reason, r.model,
+                                             solver=r.solver, approximate=r.approximate))
+        self._approximate = r.approximate
+        if r.status == "unknown":
+            self.unknown.append(f"{rule} on {branch}: {r.reason}")
+        return str(r.status), (() if r.approximate else r.model)
+
+    def sub(self, problem: ir.Formula, label: str) -> EntryResult:
+        """The ordinary pipeline on ``problem`` (a box under first-order
+        assumptions), once per problem."""
+        hit = self._subs.get(problem)
+        if hit is None:
+            hit = self._subs[problem] = self.subcheck(replace(self.model, problem=problem))
+            for r in hit.obligations:
+                ob = replace(r.obligation, id=f"{label}.{r.obligation.id}",
+                             branch=f"{label}: {r.obligation.branch}")
+                self.results.append(replace(r, obligation=ob))
+            if hit.verdict == Verdict.UNSUPPORTED:
+                self.unsupported.append(hit.message)
+            elif hit.verdict == Verdict.UNKNOWN:
+                self.unknown.append(hit.message)
+            elif hit.verdict == Verdict.ERROR:
+                self.unknown.append(hit.message)
+        return hit
+
+    # ---------------------------------------------------- atoms at a state
+    def fo_at(self, f: ir.Formula, state) -> Optional[bool]:
+        closed = _closed(f, state)
+        try:
+            return evaluate.formula(closed, {})
+        except (evaluate.NotExact, Exception):
+            pass
+        st, _ = self.valid((), closed, "at the state", "atom")
+        if st == "valid":
+            return True
+        st, _ = self.valid((), ir.Not(closed), "at the state", "atom")
+        return False if st == "valid" else None
+
+    def atom_at(self, f: ir.Formula, state) -> Optional[bool]:
+        if not has_modality(f):
+            return self.fo_at(f, state)
+        key = (f, tuple(sorted((k, v) for k, v in state.items() if k in free_symbols(f))))
+        if key in self._atoms:
+            return self._atoms[key]
+        pin = _pin(state, free_symbols(f))
+        value: Optional[bool] = None
+        if modal.prime_symbols(f):
+            self.unsupported.append(f"a differential symbol in {_show(f)} (a loop or a flow "
+                                    f"without polynomial solution)")
+        elif isinstance(f, ir.Box):
+            r = self.sub(ir.Imply(pin, f), f"S{len(self._subs) + 1}")
+            value = True if r.verdict == Verdict.PROVED else \
+                False if r.verdict == Verdict.REFUTED else None
+        elif isinstance(f, ir.Diamond):
+            if self.witness(f, pin) is not None:
+                value = True
+            else:
+                r = self.sub(ir.Imply(pin, ir.Box(f.program, ir.Not(f.body))),
+                             f"S{len(self._subs) + 1}")
+                value = False if r.verdict == Verdict.PROVED else None
+        else:
+            self.unsupported.append(f"{_show(f)} (a quantifier over a modality the sequent "
+                                    f"rules cannot open)")
+        self._atoms[key] = value
+        return value
+
+    def witness(self, f: ir.Diamond, pin: ir.Formula):
+        """A run of ``f.program`` from the state ``pin`` fixes that ends in
+        ``f.body``, confirmed by the rigorous executor; None if none found."""
+        from .dynamics import execute
+        if has_modality(f.body):
+            self.unsupported.append(f"a modality inside the diamond {_show(f)}")
+            return None
+        for start, decisions in self._proposals(f, pin):
+            c = execute.confirm(f.program, dict(start), decisions, reaches=f.body,
+                                assumptions=pin)
+            if c.ok and c.initial is True:
+                steps = len(c.steps)
+                loops = [d[1] for d in decisions if d[0] == "loop"]
+                self.notes.append(f"diamond {_show(f)}: witness run confirmed "
+                                  f"{c.why}; {steps} flow{'s' * (steps != 1)}"
+                                  + (f", loop iterations {loops[0]}" if loops else ""))
+                return start, decisions, c
+        return None
+
+    def _proposals(self, f: ir.Diamond, pin: ir.Formula):
+        """Candidate runs (untrusted): bounded model checking toward the
+        goal, then a simulation that follows the controller (deep loops)."""
+        from .dynamics import bmc
+        model = replace(self.model, problem=ir.Imply(pin, ir.Box(f.program, ir.TrueF())))
+        try:
+            r = bmc.run(model, max(WITNESS_DEPTH, self.options.bmc_depth), reach=f.body,
+                        timeout=min(self.timeout, self.options.bmc_timeout),
+                        seconds=self.options.bmc_seconds)
+            if r.status == bmc.FOUND:
+                yield tuple(r.start), tuple(r.decisions)
+            else:
+                self.notes.append(f"diamond {_show(f)}: bmc: {r.explanation}")
+        except Unsupported as e:
+            self.notes.append(f"diamond {_show(f)}: bmc not run ({e.construct})")
+        except Exception as e:       # a proposer bug decides nothing
+            self.notes.append(f"diamond {_show(f)}: bmc failed ({type(e).__name__}: {e})")
+        try:
+            from .dynamics import witness
+            found = witness.propose(self.model, f.program, pin, f.body)
+        except ImportError:
+            found = None
+        except Exception as e:
+            self.notes.append(f"diamond {_show(f)}: simulation failed ({type(e).__name__}: {e})")
+            found = None
+        if found is not None:
+            yield found
+
+    # ------------------------------------------------------- a sequent
+    def prove(self, i: int, s: Sequent) -> Tuple[bool, List[Dict[str, Fraction]]]:
+        """Is sequent ``i`` proved? Also returns candidate states that may
+        refute it (from the solver's and the pipeline's counterexamples)."""
+        label = f"sequent {i}"
+        ctx = s.context
+        cands: List[Dict[str, Fraction]] = []
+        st, model = self.valid((ctx,), ir.FalseF(), "sequent context", label)
+        if st == "valid":
+            return True, []
+        if st == "invalid" and not self._approximate:
+            cands.append(_state(model))
+        # a diamond is false only where its goal is false at the start, a
+        # box true only where its goal holds there: states to try first
+        for m in s.modal_succedent + s.modal_antecedent:
+            goal = m.body if isinstance(m, ir.Diamond) == (m in s.modal_antecedent) \
+                else ir.Not(m.body)
+            if isinstance(m, (ir.Box, ir.Diamond)) and not has_modality(m.body):
+                st2, model2 = self.valid((ctx, goal), ir.FalseF(), "candidate start", label)
+                if st2 == "invalid" and not self._approximate:
+                    cands.insert(0, _state(model2))
+        for kind, m, positive in s.ways():
+            if positive and isinstance(m, ir.Box):
+                if modal.prime_symbols(m):
+                    self.unsupported.append(f"a differential symbol in {_show(m)}")
+                    continue
+                r = self.sub(ir.Imply(ctx, m), f"S{len(self._subs) + 1}")
+                if r.verdict == Verdict.PROVED:
+                    return True, []
+                if r.counterexample is not None and r.counterexample.state:
+                    cands.insert(0, {n: v.rational for n, v in r.counterexample.state
+                                     if v.rational is not None})
+            elif positive and isinstance(m, ir.Diamond):
+                if self.diamond_valid(ctx, m, model):
+                    return True, []
+            elif not positive and isinstance(m, ir.Diamond):
+                r = self.sub(ir.Imply(ctx, ir.Box(m.program, ir.Not(m.body))),
+                             f"S{len(self._subs) + 1}")
+                if r.verdict == Verdict.PROVED:
+                    return True, []
+            elif not positive and isinstance(m, ir.Box):
+                if self.diamond_valid(ctx, ir.Diamond(m.program, ir.Not(m.body)), model):
+                    return True, []
+        return False, cands
+
+    def diamond_valid(self, ctx: ir.Formula, m: ir.Diamond, model) -> bool:
+        """``ctx -> m`` valid: ``ctx`` fixes every free symbol of ``m`` to
+        the value of the solver's model, and a witness runs from there."""
+        if not model:
+            return False
+        state = _state(model)
+        names = free_symbols(m)
+        for x in sorted(names):
+            st, _ = self.valid((ctx,), ir.Cmp("=", ir.Var(x), _number(state.get(x, Fraction(0)))),
+                               "diamond start fixed", _show(m))
+            if st != "valid":
+                return False
+        return self.witness(m, _pin(state, names)) is not None
+
+    def refute(self, s: Sequent, cands) -> Optional[Dict[str, Fraction]]:
+        names = set()
+        for f in s.antecedent + s.succedent:
+            names |= free_symbols(f)
+        seen = []
+        for c in cands[:MAX_CANDIDATES]:
+            state = {x: c.get(x, Fraction(0)) for x in sorted(names)}
+            if state in seen:
+                continue
+            seen.append(state)
+            atoms = s.antecedent + s.succedent
+            value = {}
+            for k, f in enumerate(atoms):
+                value[k] = self.atom_at(f, state)
+                want = k < len(s.antecedent)
+                if value[k] is not want:
+                    break
+            if refutes(s, value):
+                return state
+        return None
+
+    # ------------------------------------------------------- the whole
+    def run(self, problem: ir.Formula, t0: float) -> EntryResult:
+        f = modal.reduce(modal.with_prime_symbols(problem), self.model.names)
+        if not has_modality(f):
+            return self.first_order(f, t0)
+        try:
+            seqs = sequents(f, self.model.names)
+        except TooMany as e:
+            return self.result(Verdict.UNSUPPORTED, f"unsupported: {e}", t0)
+        open_ = []
+        for i, s in enumerate(seqs, 1):
+            ok, cands = self.prove(i, s)
+            if ok:
+                continue
+            state = self.refute(s, cands)
+            if state is not None:
+                return self.refuted(i, s, state, t0)
+            open_.append(i)
+        if not open_:
+            return self.result(Verdict.PROVED, f"proved: all {len(seqs)} sequent"
+                               f"{'s' * (len(seqs) != 1)} of the Problem proved", t0)
+        if self.unsupported:
+            return self.result(Verdict.UNSUPPORTED, f"unsupported: {self.unsupported[0]}", t0)
+        if self.unknown:
+            return self.result(Verdict.UNKNOWN, f"unknown: sequent {open_[0]}: "
+                                                f"{self.unknown[0]}", t0)
+        return self.result(Verdict.UNPROVED, f"unproved: sequent {open_[0]} of {len(seqs)} "
+                                             f"neither proved nor refuted", t0)
+
+    def first_order(self, f: ir.Formula, t0: float) -> EntryResult:
+        st, model = self.valid((), f, "dL axioms, first order", "(top)")
+        if st == "valid":
+            return self.result(Verdict.PROVED, "proved: the modalities reduced by dL's "
+                                               "equivalence axioms; the first-order rest valid", t0)
+        if st == "invalid" and not self._approximate:
+            state = {x: _state(model).get(x, Fraction(0)) for x in sorted(free_symbols(f))}
+            if self.fo_at(f, state) is False:
+                return self.refuted(0, Sequent((), (f,)), state, t0)
+        if st == "unknown":
+            return self.result(Verdict.UNKNOWN, f"unknown: {self.unknown[0]}", t0)
+        return self.result(Verdict.UNPROVED, "unproved: the first-order formula is not valid, "
+                                             "and no state was confirmed to falsify it", t0)
+
+    def refuted(self, i: int, s: Sequent, state, t0) -> EntryResult:
+        where = f"sequent {i}" if i else "the first-order form"
+        fresh = dict(s.fresh)
+        shown = ", ".join(f"{x} = {v}" for x, v in sorted(state.items())) or \
+            "(any: the formula is closed)"
+        why = (f"in the state {shown} the Problem is false: every assumption of {where} "
+               f"holds and every goal fails, each decided there (first-order parts by "
+               f"exact evaluation or the solver on the closed formula, boxes by a proof "
+               f"or a confirmed run from that state, diamonds by a confirmed witness or a "
+               f"proof of the box of the negation)")
+        if fresh:
+            why += "; " + ", ".join(f"{y} is the value of the quantified {x}"
+                                    for y, x in sorted(fresh.items()))
+        cex = Counterexample(obligation=where, branch=where,
+                             state=tuple((n, Value.of(v)) for n, v in sorted(state.items())),
+                             genuine=True, explanation=why,
+                             initial=tuple(sorted(state)), classification="genuine counterexample",
+                             replay_explanation=why)
+        return self.result(Verdict.REFUTED, f"refuted: the Problem is false in the state "
+                                             f"{shown} ({where}: every atom decided there)",
+                           t0, cex)
+
+    def result(self, verdict, message, t0, cex=None) -> EntryResult:
+        return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
+                           tuple(self.results), cex, tuple(dict.fromkeys(self.notes)),
+                           timeout=self.timeout, seed=z3backend.SEED)
+
+
+def _state(model) -> Dict[str, Fraction]:
+    return {n: v.rational for n, v in model if v.rational is not None}
+
+
+def _show(f, width: int = 60) -> str:
+    s = printer.formula(f)
+    return s if len(s) <= width else s[: width - 3] + "..."
+
+
+def check(file: str, name: str, model, options: opts.Options, pool, t0: float,
+          subcheck: Callable) -> EntryResult:
+    """The verdict of a Problem that ``wanted`` says is composite.
+    ``subcheck(model)``: the ordinary pipeline on a model (a box under
+    first-order assumptions)."""
+    c = _Composite(file, name, model, options, subcheck)
+    try:
+        return c.run(model.problem, t0)
+    except Unsupported as e:
+        return c.result(Verdict.UNSUPPORTED, f"unsupported: {e.construct}", t0)
