@@ -59,8 +59,9 @@ WITNESS_DEPTH = 8         # loop iterations a BMC witness for a diamond may take
 
 def wanted(problem: ir.Formula) -> bool:
     """Is ``problem`` outside what the box rules take whole? A diamond or
-    an ``x'`` anywhere, or a modality under ``| ! <-> \\exists`` or on the
-    left of ``->``."""
+    an ``x'`` anywhere, or a modality under ``| ! <-> \\forall \\exists`` or on
+    the left of ``->`` (a ``\\forall`` becomes a fresh symbol by an
+    assignment, which bounded model checking can then run)."""
     if any(isinstance(n, (ir.Diamond, ir.Differential)) for n in nodes(problem)):
         return True
 
@@ -71,8 +72,6 @@ def wanted(problem: ir.Formula) -> bool:
             return bad(f.left) or bad(f.right)
         if isinstance(f, ir.Imply):
             return has_modality(f.left) or bad(f.right)
-        if isinstance(f, ir.Forall):
-            return bad(f.body)
         if isinstance(f, ir.Box):
             return bad(f.body)
         return True
@@ -123,9 +122,14 @@ class _Composite:
     def sub(self, problem: ir.Formula, label: str) -> EntryResult:
         """The ordinary pipeline on ``problem`` (a box under first-order
         assumptions), once per problem."""
+        problem = _flat(problem)
         hit = self._subs.get(problem)
         if hit is None:
-            hit = self._subs[problem] = self.subcheck(replace(self.model, problem=problem))
+            # fresh symbols (quantified variables) and x' are state of the sub-problem
+            extra = free_symbols(problem) - self.model.constants
+            hit = self._subs[problem] = self.subcheck(replace(
+                self.model, problem=problem, state_vars=self.model.state_vars | extra,
+                names=self.model.names | extra))
             for r in hit.obligations:
                 ob = replace(r.obligation, id=f"{label}.{r.obligation.id}",
                              branch=f"{label}: {r.obligation.branch}")
@@ -375,6 +379,16 @@ class _Composite:
         return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
                            tuple(self.results), cex, tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)
+
+
+def _flat(f: ir.Formula) -> ir.Formula:
+    """``[a][b]P`` as ``[a;b]P`` (axiom [;]), so that bounded model checking,
+    which runs one program, can run it."""
+    if isinstance(f, ir.Imply):
+        return ir.Imply(f.left, _flat(f.right))
+    while isinstance(f, ir.Box) and isinstance(f.body, ir.Box):
+        f = ir.Box(ir.Seq(f.program, f.body.program), f.body.body)
+    return f
 
 
 def _state(model) -> Dict[str, Fraction]:

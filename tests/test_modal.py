@@ -1,0 +1,198 @@
+"""Composite Problems (issue 15): modalities under connectives and
+quantifiers, dL's equivalence axioms, differential symbols.
+
+Every expected verdict is justified by hand next to the formula. The
+composition tests are built so that a wrong rule proves a false formula or
+refutes a true one: a disjunct left undecided taken as proved, a modal
+assumption dropped and still used in a counterexample, a quantified
+variable not renamed fresh.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import pytest
+
+from drillsmt.checker import check_text
+from drillsmt.frontend import ir
+from drillsmt.frontend.parser import parse_archive
+from drillsmt.frontend.elaborate import elaborate
+from drillsmt.logic import modal
+from drillsmt.logic.sequent import Sequent, refutes, sequents
+from drillsmt.options import Options
+from drillsmt.verdict import Verdict
+
+OPTS = Options(timeout=5, search=0, synthesis=False)
+
+
+def verdict(problem: str, variables=("x", "y")) -> Verdict:
+    return result(problem, variables).verdict
+
+
+def result(problem: str, variables=("x", "y")):
+    decl = " ".join(f"Real {v};" for v in variables)
+    text = f'ArchiveEntry "t"\nProgramVariables {decl} End.\nProblem {problem} End.\nEnd.\n'
+    [r] = check_text(text, options=OPTS)
+    return r
+
+
+def problem_of(problem: str, variables=("x", "y")) -> ir.Formula:
+    decl = " ".join(f"Real {v};" for v in variables)
+    text = f'ArchiveEntry "t"\nProgramVariables {decl} End.\nProblem {problem} End.\nEnd.\n'
+    a = parse_archive(text, "t")
+    return elaborate(a.in_order()[0], "t", text, a.shared_definitions).problem
+
+
+# ------------------------------------------------------------ sequents
+def test_sequents_split_or_into_one_and_equiv_into_two():
+    f = problem_of("x = 0 -> [{x := x + 1;}*]x <= 1 | y = 0")
+    [s] = sequents(f)
+    assert len(s.antecedent) == 1 and len(s.succedent) == 2
+    g = problem_of("[{x := x + 1;}*]x >= 0 <-> x >= 0")
+    assert len(sequents(g)) == 2
+
+
+def test_forall_on_the_right_is_a_fresh_symbol():
+    f = problem_of("x >= 0 -> \\forall x [{x := x + 1;}*]x >= 0")
+    [s] = sequents(f)
+    (fresh, orig), = s.fresh
+    assert orig == "x" and fresh != "x"
+    # the body reads the fresh symbol, not the x of the assumption
+    assert isinstance(s.succedent[0], ir.Box) and s.succedent[0].program == \
+        ir.Assign("x", ir.Var(fresh))
+
+
+def test_refutes_needs_every_atom_decided_the_wrong_way():
+    s = Sequent((ir.TrueF(),), (ir.FalseF(), ir.FalseF()))
+    assert refutes(s, {0: True, 1: False, 2: False})
+    assert not refutes(s, {0: True, 1: False, 2: None})      # an undecided goal
+    assert not refutes(s, {0: None, 1: False, 2: False})     # an undecided assumption
+    assert not refutes(s, {0: True, 1: True, 2: False})
+
+
+# --------------------------------------------------- composition rules
+def test_or_with_false_disjunct_and_unproved_box_is_not_proved():
+    # x = 0: the disjunct x > 5 is false; [loop]x < 2 fails after 2 steps
+    r = result("x = 0 -> (x > 5 | [{x := x + 1;}*]x < 2)")
+    assert r.verdict == Verdict.REFUTED
+    assert dict((n, v.rational) for n, v in r.counterexample.state)["x"] == 0
+
+
+def test_or_with_true_disjunct_is_proved_by_the_context():
+    # x = 0 makes x < 5 true whatever the loop does
+    assert verdict("x = 0 -> (x < 5 | [{x := x + 1;}*]x < 3)") == Verdict.PROVED
+
+
+def test_or_with_undecided_box_never_proved():
+    # x >= 0 & x <= 5 -> x > 5 | [loop]x <= 1000: false from x = 0 (1000 steps
+    # are beyond the search) and unprovable: a wrong "or" proves it
+    v = verdict("x >= 0 & x <= 5 -> x > 5 | [{x := x + 1;}*]x <= 1000")
+    assert v != Verdict.PROVED
+
+
+def test_not_box_refuted_only_with_the_box_proved():
+    # at x = 0, [x := x + 1] x > 0 is true, so its negation is false
+    assert verdict("x = 0 -> !([{x := x + 1;}*]x >= 0)") == Verdict.REFUTED
+
+
+def test_not_box_true_is_never_refuted():
+    # [loop]x < 0 is false whenever x >= 0 (zero iterations): !(...) is true;
+    # dropping the modal assumption would "refute" it from any state
+    assert verdict("x >= 0 -> !([{x := x + 1;}*]x < 0)") != Verdict.REFUTED
+
+
+def test_not_box_proved_by_a_witness_from_a_fixed_start():
+    # from x = 0 the loop reaches x = 3, so [loop]x < 3 is false
+    assert verdict("x = 0 -> !([{x := x + 1;}*]x < 3)") == Verdict.PROVED
+
+
+def test_dropped_modal_assumption_never_in_a_counterexample():
+    # valid: [loop]x >= 1 holds after zero iterations, so x >= 1; a checker
+    # that drops the assumption finds x = 0 and must not call it refuted
+    assert verdict("[{x := x + 1;}*]x >= 1 -> x >= 1") != Verdict.REFUTED
+    # invalid: x = 0 with the assumption proved false there is no
+    # counterexample either; x = 5 is one ([loop]x >= 1 true from 5, x >= 10 false)
+    r = result("[{x := x + 1;}*]x >= 1 -> x >= 10")
+    assert r.verdict in (Verdict.REFUTED, Verdict.UNPROVED)
+    if r.verdict == Verdict.REFUTED:
+        x = dict((n, v.rational) for n, v in r.counterexample.state)["x"]
+        assert 1 <= x < 10
+
+
+def test_equiv_both_directions():
+    # valid both ways: the box of a discrete assignment reduces exactly
+    assert verdict("[x := x + 1;]x > 0 <-> x > -1") == Verdict.PROVED
+    # false: x = -1/2 makes the left true, the right false
+    assert verdict("[x := x + 1;]x > 0 <-> x > 0") == Verdict.REFUTED
+    # valid, the right-to-left direction needs a witness; never refuted
+    assert verdict("[{x := x + 1;}*]x >= 0 <-> x >= 0") != Verdict.REFUTED
+
+
+def test_forall_rebinding_an_assumed_variable_is_refuted():
+    # \forall x rebinds x: x = -1 breaks [loop]x >= 0 although the
+    # assumption says x >= 0 of the outer x; a non-fresh rename proves it
+    assert verdict("x >= 0 -> \\forall x [{x := x + 1;}*]x >= 0") == Verdict.REFUTED
+    assert verdict("\\forall x (x >= 0 -> [{x := x + 1;}*]x >= 0)") == Verdict.PROVED
+
+
+def test_exists_on_the_left_is_a_fresh_symbol():
+    # \exists y (y >= 0 & x = y) gives x >= 0, which the loop keeps
+    assert verdict("(\\exists y (y >= 0 & x = y & [{x := x + 1;}*]x >= y)) -> x >= 0") == \
+        Verdict.PROVED
+
+
+# ------------------------------------------------- dL's equivalences
+def test_barcan_refuted():
+    # \forall x [x:=0]x>=0 is true, [x:=0]\forall x x>=0 is false
+    assert verdict("\\forall x [x:=0;]x>=0 -> [x:=0;]\\forall x x>=0", ("x",)) == \
+        Verdict.REFUTED
+
+
+@pytest.mark.parametrize("problem, expected", [
+    ("[x := *;]x >= 0", Verdict.REFUTED),                 # x = -1
+    ("<x := *;>x >= 0", Verdict.PROVED),                  # x = 0
+    ("<{x' = 1}>x >= 10", Verdict.PROVED),                # wait long enough
+    ("<{x' = 1 & x <= 0}>x >= 10", Verdict.REFUTED),      # the domain stops it (x = 0)
+    ("x = 0 -> <{x' = 1 & x <= 1 | x >= 2}>x >= 3", Verdict.REFUTED),   # cannot jump the gap
+    ("x = 0 -> <{x' = 1 & x <= 1 | x >= 2}>x >= 1", Verdict.PROVED),
+    ("<?x > 0; ++ x := 1;>x > 0", Verdict.PROVED),        # the second branch always
+    ("<?x > 0;>x > 0", Verdict.REFUTED),                  # x = 0
+    ("<{x' = y, y' = 1}>x >= 0", Verdict.PROVED),         # x + y t + t^2/2 grows
+])
+def test_loop_free_modalities(problem, expected):
+    assert verdict(problem) == expected
+
+
+def test_reduce_leaves_loops_and_keeps_equivalence():
+    f = problem_of("[{x := x + 1;}*]x >= 0 | [x := 2;]x = 2")
+    g = modal.reduce(modal.with_prime_symbols(f))
+    assert isinstance(g, ir.Or) and isinstance(g.left, ir.Box)
+    assert not isinstance(g.right, ir.Box)
+
+
+# ------------------------------------------------ differential symbols
+@pytest.mark.parametrize("problem, expected", [
+    ("[{x' = 2}]x' = 2", Verdict.PROVED),               # along the flow x' reads 2
+    ("x' = 2", Verdict.REFUTED),                        # before a flow x' is free
+    ("[{x' = 2 & x' >= 5}]false", Verdict.PROVED),     # the domain is never true: no run
+    ("[{x' = 2 & x' >= 5}]false -> (x' >= 5 -> false)", Verdict.REFUTED),  # x' = 5
+    ("x' = 0 -> [x := 3;]x' = 0", Verdict.PROVED),      # x := e leaves x' alone
+    ("[x := 3;]x' = 0", Verdict.REFUTED),
+    ("(x*y)' = x'*y + x*y'", Verdict.PROVED),           # the product rule
+    ("(x+y)' = x' + y' -> (x+y)' = y' + y'", Verdict.REFUTED),
+    ("x >= 0 -> [{x' = 1 & x' >= 0}]x >= 0", Verdict.PROVED),
+])
+def test_differential_symbols(problem, expected):
+    assert verdict(problem) == expected
+
+
+def test_differential_under_a_loop_is_unsupported():
+    r = result("[{x := x + 1;}*]x' = 0 | x = 1")
+    assert r.verdict == Verdict.UNSUPPORTED and "differential" in r.message
+
+
+def test_the_solution_axiom_counts_duration_zero():
+    # [{x'=1}]x > 0 fails at duration 0 from x = 0 (a wrong reduction
+    # starting at t > 0 proves it)
+    assert verdict("x >= 0 -> [{x' = 1}]x > 0 | x' = 7") == Verdict.REFUTED
