@@ -46,7 +46,7 @@ from . import options as opts
 from .backends import z3backend
 from .errors import Unsupported
 from .frontend import ir, printer
-from .frontend.walk import conj, free_symbols, has_modality, nodes, substitute
+from .frontend.walk import conj, dl_free_vars, free_symbols, has_modality, nodes, substitute
 from .logic import evaluate, modal
 from .logic.obligations import Obligation
 from .logic.sequent import Sequent, TooMany, refutes, sequents
@@ -221,7 +221,12 @@ class _Composite:
             self.notes.append(f"diamond {_show(f)}: bmc failed ({type(e).__name__}: {e})")
         try:
             from .dynamics import witness
-            found = witness.propose(self.model, f.program, pin, f.body)
+            t1 = time.perf_counter()
+            found = witness.propose(self.model, f.program, pin, f.body,
+                                    seconds=max(self.options.bmc_seconds, 10 * self.timeout))
+            if found is not None:
+                self.notes.append(f"diamond {_show(f)}: the forward simulation proposed a run "
+                                  f"in {time.perf_counter() - t1:.1f} s")
         except ImportError:
             found = None
         except Exception as e:
@@ -281,7 +286,9 @@ class _Composite:
         if not model:
             return False
         state = _state(model)
-        names = free_symbols(m)
+        # what the diamond's truth depends on (dL's free variables: the
+        # coincidence lemma); a variable written before it is read needs no value
+        names = dl_free_vars(m)
         for x in sorted(names):
             st, _ = self.valid((ctx,), ir.Cmp("=", ir.Var(x), _number(state.get(x, Fraction(0)))),
                                "diamond start fixed", _show(m))

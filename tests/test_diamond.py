@@ -1,0 +1,85 @@
+"""Diamonds (issue 15): proved only by a witness run the rigorous executor
+confirms from a start the context fixes; refuted by proving the box of the
+negation; otherwise unproved. Expected verdicts are justified by hand."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import pytest
+
+from conftest import ENCODINGS
+from drillsmt.checker import check_file, check_text
+from drillsmt.dynamics import witness
+from drillsmt.frontend import ir
+from drillsmt.options import Options
+from drillsmt.verdict import Verdict
+
+OPTS = Options(timeout=5, search=0, synthesis=False)
+
+
+def result(problem: str, variables=("x", "y")):
+    decl = " ".join(f"Real {v};" for v in variables)
+    text = f'ArchiveEntry "t"\nProgramVariables {decl} End.\nProblem {problem} End.\nEnd.\n'
+    [r] = check_text(text, options=OPTS)
+    return r
+
+
+def test_loop_diamond_proved_by_a_witness_from_a_fixed_start():
+    # from x = 0 three iterations reach x = 3
+    r = result("x = 0 -> <{x := x + 1;}*>x >= 3")
+    assert r.verdict == Verdict.PROVED
+    assert any("witness run confirmed" in n for n in r.notes)
+
+
+def test_a_witness_from_one_start_never_proves_all_starts():
+    # false for x = 1/2 (x + n never equals 3): a checker taking one
+    # start's witness for every start proves it
+    assert result("x >= 0 -> <{x := x + 1;}*>x = 3").verdict != Verdict.PROVED
+
+
+def test_loop_diamond_refuted_by_the_box_of_the_negation():
+    # from x = 0 the loop only decreases x: [loop]x < 3 holds (invariant x < 3)
+    assert result("x = 0 -> <{x := x - 1;}*>x >= 3").verdict == Verdict.REFUTED
+
+
+def test_exponential_flow_diamond_refuted_by_darboux():
+    # Counterexample 3.26: from x = 1, x = e^-t stays positive
+    assert result("<{x' = -x}>x <= 0").verdict == Verdict.REFUTED
+
+
+def test_exponential_flow_diamond_proved_by_a_confirmed_witness():
+    # x = e^-t reaches 1/2 at t = ln 2: the witness is checked with intervals
+    assert result("x = 1 -> <{x' = -x}>x <= 1/2").verdict == Verdict.PROVED
+
+
+def test_a_diamond_that_needs_an_undecided_start_is_not_refuted():
+    # valid (any x >= 1 decays below 1/2 eventually), the start is not fixed
+    assert result("x >= 1 -> <{x' = -x}>x <= 1/2").verdict != Verdict.REFUTED
+
+
+def test_box_of_a_diamond_reduced_when_the_inner_is_loop_free():
+    # [x := x + 1]<x := *>x = 5: trivially true
+    assert result("[{x := x + 1;}*]<x := *;>x = 5").verdict == Verdict.PROVED
+
+
+def test_box_of_an_undecided_diamond_is_unsupported_and_names_it():
+    r = result("[x := 1;]<{x := x + 1;}*>x >= 3 | y = 0")
+    assert r.verdict in (Verdict.UNSUPPORTED, Verdict.PROVED)
+    if r.verdict == Verdict.UNSUPPORTED:
+        assert "diamond" in r.message
+
+
+def test_pinned_reads_only_a_conjunction_of_equations():
+    assert witness.pinned(ir.And(ir.Cmp("=", ir.Var("x"), ir.Number(Fraction(2))),
+                                 ir.Cmp("=", ir.Var("y"), ir.Number(Fraction(1, 3))))) == \
+        {"x": Fraction(2), "y": Fraction(1, 3)}
+    assert witness.pinned(ir.Cmp(">=", ir.Var("x"), ir.Number(Fraction(2)))) is None
+
+
+@pytest.mark.slow
+def test_the_drill_can_reach_near_d():
+    # encodings/6-reach-near-d.kyx: model 4 with the parameters fixed
+    [r] = check_file(str(ENCODINGS / "6-reach-near-d.kyx"), options=Options(timeout=10))
+    assert r.verdict == Verdict.PROVED
+    assert any("witness run confirmed" in n for n in r.notes)
