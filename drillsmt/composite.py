@@ -383,8 +383,13 @@ class _Composite:
                            t0, cex)
 
     def result(self, verdict, message, t0, cex=None) -> EntryResult:
+        results = self.results
+        if verdict == Verdict.PROVED:
+            # the probes and the ways that failed were tried, not taken: the
+            # proof is the valid obligations (and the witnesses in the notes)
+            results = [r if r.status == "valid" else replace(r, used=False) for r in results]
         return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
-                           tuple(self.results), cex, tuple(dict.fromkeys(self.notes)),
+                           tuple(results), cex, tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)
 
 

@@ -13,8 +13,9 @@ MODELS = sorted(ENCODINGS.glob("*.kyx"))
 
 
 def test_there_are_four_models():
-    assert [m.name for m in MODELS] == ["1-basic-motion.kyx", "2-angular-motion.kyx",
-                                        "3-friction.kyx", "4-time-triggered.kyx"]
+    # the paper's four; later entries (5-, 6-, ...) are theorems about them
+    assert [m.name for m in MODELS][:4] == ["1-basic-motion.kyx", "2-angular-motion.kyx",
+                                            "3-friction.kyx", "4-time-triggered.kyx"]
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)

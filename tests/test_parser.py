@@ -229,7 +229,7 @@ def test_syntax_error_positions(text, line, col, expected):
     ("Definitions Real x; End. ProgramVariables Real x; End. Problem x>0 End.", "twice"),
     ("Definitions Real f(Real y) = y; End. ProgramVariables Real x; End. Problem f(x, x)>0 End.",
      "2"),
-    ("ProgramVariables Real x; End. Problem [{x' = 1 & x' > 0}]x>0 End.", "primed"),
+    # x' in an ODE domain is read with KeYmaera X's meaning (tests/test_modal.py)
     ("ProgramVariables Real x; End. Problem [y := 1;]x>0 End.", "'y'"),
 ])
 def test_semantic_errors_point_at_the_place(body, found):
@@ -301,10 +301,9 @@ def test_corpus_elaboration_failures_are_the_known_ones(corpus_dir):
                 elaborate(e, str(f), text, a.shared_definitions)
             except DrillsmtError as ex:
                 bad.append((f.name, e.name, ex.found))
-    # Only the two entries of counterexample.kyx with primes in an ODE domain
-    # (SOURCES.md: "error" is an honest answer there).
-    assert sorted(n for _, n, _ in bad) == ["Primes in evolution domain constraints (2)",
-                                            "Primes in evolution domain constraints (3)"]
+    # None: the two entries of counterexample.kyx with primes in an ODE
+    # domain are read now (x' has KeYmaera X's meaning, logic/modal.py)
+    assert sorted(n for _, n, _ in bad) == []
 
 
 # ------------------------------------------------- known gaps, now closed
