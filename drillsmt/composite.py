@@ -53,6 +53,8 @@ from .logic.sequent import Sequent, TooMany, refutes, sequents
 from .results import Value
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
 
+MAX_DEPTH = 3             # nested composite checks (quantifiers over modalities)
+MAX_INSTANCES = 8         # instances tried for an \exists over a modality
 MAX_CANDIDATES = 4        # states tried per sequent to refute it
 WITNESS_DEPTH = 8         # loop iterations a BMC witness for a diamond may take
 
@@ -101,6 +103,7 @@ class _Composite:
         self.unsupported: List[str] = []
         self.unknown: List[str] = []
         self.count = 0
+        self.depth = 0
         self._approximate = False
         self._atoms: Dict[tuple, Optional[bool]] = {}
         self._subs: Dict[ir.Formula, EntryResult] = {}
@@ -177,6 +180,16 @@ class _Composite:
                 r = self.sub(ir.Imply(pin, ir.Box(f.program, ir.Not(f.body))),
                              f"S{len(self._subs) + 1}")
                 value = False if r.verdict == Verdict.PROVED else None
+        elif isinstance(f, (ir.Forall, ir.Exists)) and self.depth < MAX_DEPTH:
+            # pin fixes every other free symbol: ``pin -> f`` proved means f
+            # true in the state, refuted (a state of pin) means f false there
+            r = self.nested(ir.Imply(pin, f))
+            value = True if r.verdict == Verdict.PROVED else \
+                False if r.verdict == Verdict.REFUTED else None
+            if value is None and isinstance(f, ir.Exists):
+                # false: \forall x !body, by the rules (\exists on the left)
+                if self.nested(ir.Imply(pin, ir.Not(f))).verdict == Verdict.PROVED:
+                    value = False
         else:
             self.unsupported.append(f"{_show(f)} (a quantifier over a modality the sequent "
                                     f"rules cannot open)")
@@ -278,7 +291,49 @@ class _Composite:
             elif not positive and isinstance(m, ir.Box):
                 if self.diamond_valid(ctx, ir.Diamond(m.program, ir.Not(m.body)), model):
                     return True, []
+            elif positive and isinstance(m, ir.Exists):
+                if self.instances(ctx, m):
+                    return True, []
         return False, cands
+
+    def nested(self, problem: ir.Formula) -> EntryResult:
+        """A composite check of ``problem`` inside this one (quantifier
+        instances, quantified atoms at a state); what it tried is kept."""
+        inner = _Composite(self.file, self.name, self.model, self.options, self.subcheck)
+        inner.depth = self.depth + 1
+        inner.count = self.count
+        inner._subs = self._subs
+        r = inner.run(problem, time.perf_counter())
+        self.count = inner.count
+        label = f"N{self.depth + 1}"
+        for x in inner.results:
+            self.results.append(replace(x, obligation=replace(
+                x.obligation, branch=f"{label}: {x.obligation.branch}")))
+        self.notes += inner.notes
+        self.unsupported += inner.unsupported
+        self.unknown += inner.unknown
+        return r
+
+    def instances(self, ctx: ir.Formula, f: ir.Exists) -> bool:
+        """``ctx -> \\exists x body`` from one instance ``ctx -> [x := c]body``,
+        with c a number or symbol of the context or the body (or 0, 1)."""
+        if self.depth >= MAX_DEPTH or len(f.vars) != 1:
+            return False
+        x = f.vars[0]
+        cands: List[ir.Term] = [ir.Number(Fraction(0)), ir.Number(Fraction(1))]
+        for g in (ctx, f.body):
+            for n in nodes(g):
+                if isinstance(n, ir.Number) and n not in cands:
+                    cands.append(n)
+        for y in sorted(free_symbols(ctx) | (free_symbols(f.body) - {x})):
+            cands.append(ir.Var(y))
+        for c in cands[:MAX_INSTANCES]:
+            inst = _instance(x, c, f.body)
+            if self.nested(ir.Imply(ctx, inst)).verdict == Verdict.PROVED:
+                self.notes.append(f"\\exists {x}: proved by the instance {x} = "
+                                  f"{printer.term(c)}")
+                return True
+        return False
 
     def diamond_valid(self, ctx: ir.Formula, m: ir.Diamond, model) -> bool:
         """``ctx -> m`` valid: ``ctx`` fixes every free symbol of ``m`` to
@@ -391,6 +446,12 @@ class _Composite:
         return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
                            tuple(results), cex, tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)
+
+
+def _instance(x: str, c: ir.Term, body: ir.Formula) -> ir.Formula:
+    """``body`` with x read as ``c``: an assignment in front (axiom [:=])."""
+    from .logic.sequent import _assigned
+    return _assigned(x, c, body)
 
 
 def _flat(f: ir.Formula) -> ir.Formula:

@@ -196,3 +196,27 @@ def test_the_solution_axiom_counts_duration_zero():
     # [{x'=1}]x > 0 fails at duration 0 from x = 0 (a wrong reduction
     # starting at t > 0 proves it)
     assert verdict("x >= 0 -> [{x' = 1}]x > 0 | x' = 7") == Verdict.REFUTED
+
+
+# ------------------------------------------------ quantifiers (item 3)
+def test_exists_over_a_box_proved_by_an_instance():
+    # y = 0 keeps x where it is
+    r = result("x >= 0 -> \\exists y [{x := x + y;}*]x >= 0")
+    assert r.verdict == Verdict.PROVED
+    assert any("instance y = 0" in n for n in r.notes)
+
+
+def test_exists_over_a_box_with_no_good_instance_is_not_proved():
+    # from x = 0 no y helps: zero iterations leave x = 0 < 1
+    assert verdict("x >= 0 -> \\exists y [{x := x + y;}*]x >= 1") != Verdict.PROVED
+
+
+def test_forall_in_the_antecedent_is_decided_at_the_state():
+    # \forall y [loop]y*y >= 0 is true everywhere, so the Problem says x >= 0
+    # in every state: false at any x < 0, with the assumption proved there
+    r = result("(\\forall y [{x := x;}*]y*y >= 0) -> x >= 0")
+    assert r.verdict == Verdict.REFUTED
+    assert dict((n, v.rational) for n, v in r.counterexample.state)["x"] < 0
+    # valid: zero iterations need x >= y for every y, so the assumption is
+    # false; taking it for true would refute the Problem
+    assert verdict("(\\forall y [{x := y;}*]x >= y) -> x >= 0") != Verdict.REFUTED
