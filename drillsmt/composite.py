@@ -138,7 +138,7 @@ class _Composite:
                              branch=f"{label}: {r.obligation.branch}")
                 self.results.append(replace(r, obligation=ob))
             if hit.verdict == Verdict.UNSUPPORTED:
-                self.unsupported.append(hit.message)
+                self.unsupported.append(hit.message.removeprefix("unsupported: "))
             elif hit.verdict == Verdict.UNKNOWN:
                 self.unknown.append(hit.message)
             elif hit.verdict == Verdict.ERROR:

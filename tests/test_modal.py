@@ -220,3 +220,25 @@ def test_forall_in_the_antecedent_is_decided_at_the_state():
     # valid: zero iterations need x >= y for every y, so the assumption is
     # false; taking it for true would refute the Problem
     assert verdict("(\\forall y [{x := y;}*]x >= y) -> x >= 0") != Verdict.REFUTED
+
+
+# ------------------------------------------- modal loop invariants (item 4)
+def test_modal_loop_invariant_reduced_and_proved():
+    # [x := x + 1]x >= 1 is x >= 0: inductive for x := x + 1
+    assert verdict("x >= 0 -> [{x := x + 1;}*@invariant([x := x + 1;]x >= 1)]x >= 0") == \
+        Verdict.PROVED
+    # a flow in the invariant: [{y' = 1}]y >= 0 is y >= 0 (all t >= 0)
+    assert verdict("x >= 0 & y >= 0 -> [{x := x + y;}*@invariant(x >= 0 & [{y' = 1}]y >= 0)]"
+                   "x >= 0") == Verdict.PROVED
+
+
+def test_modal_loop_invariant_not_inductive_is_not_proved():
+    # [y := 0]x >= 0 is x >= 0, which x := x - 1 breaks; a rule that read
+    # a modal invariant as true proves it
+    assert verdict("x >= 0 -> [{x := x - 1;}*@invariant([y := 0;]x >= 0)]x >= 0") != \
+        Verdict.PROVED
+
+
+def test_modal_loop_invariant_with_a_loop_inside_is_unsupported():
+    r = result("x >= 0 -> [{x := x + 1;}*@invariant([{y := y;}*]x >= 0)]x >= 0")
+    assert r.verdict == Verdict.UNSUPPORTED and "loop invariant" in r.message

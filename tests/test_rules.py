@@ -219,7 +219,8 @@ def test_refuted_counterexample_is_exact():
 
 def test_unsupported_constructs_are_named():
     from drillsmt.checker import check_text
-    [r] = check_text(problem("Real x;", "x = 0 -> <x := 1;>x = 1"))
+    # a diamond under a box of a loop (a loop-free one is decided: tests/test_diamond.py)
+    [r] = check_text(problem("Real x;", "x = 0 -> [{x := x + 1;}*]<{x := x + 1;}*>x >= 3"))
     assert str(r.verdict) == "unsupported" and "diamond" in r.message
     [r] = check_text(problem("Real x;", "x = 0 -> [{x := 1;}^@]x = 1"))
     assert str(r.verdict) == "unsupported" and "^@" in r.message

@@ -265,12 +265,11 @@ class ObligationGenerator:
 
     # -------------------------------------------------------------- loops
     def loop(self, a: ir.Loop, rest, post: Post, st: State) -> list:
-        for j in a.invariants:
-            if has_modality(j):
-                raise Unsupported("a loop invariant with a modality")
+        invariants = [_modal_free(j, "a loop invariant") for j in a.invariants]
+        for j in invariants:
             _plain(j, "a loop invariant")
         if a.invariants:
-            written = self.loop_with(a, conj(a.invariants), rest, post, st.at("loop"))
+            written = self.loop_with(a, conj(invariants), rest, post, st.at("loop"))
             extra = [] if self.synthesis is None else self.synthesis.loop_invariants(
                 a, post[0] if not rest else None, tuple(self.assumptions))
             if not extra:
@@ -501,6 +500,20 @@ class ObligationGenerator:
         check = FlowCheck(dur, r, along)
         after = replace(after, flow_checks=after.flow_checks + (check,)).at("ode: solve")
         return self.execute(rest, (post[0], "solve") if not rest else post, after)
+
+
+def _modal_free(j: ir.Formula, what: str) -> ir.Formula:
+    """An invariant with modalities as the equivalent first-order formula
+    dL's equivalence axioms give (``logic.modal``: loop-free programs,
+    polynomial flows); unsupported where a modality or a free x' remains."""
+    if not has_modality(j):
+        return j
+    from . import modal          # modal builds on this module's ODE solutions
+    r = modal.reduce(modal.with_prime_symbols(j))
+    if has_modality(r) or modal.prime_symbols(r):
+        raise Unsupported(f"{what} with a modality that dL's equivalence axioms do not "
+                          f"remove (a loop, or a flow without polynomial solution, inside it)")
+    return r
 
 
 def _is_root(n) -> bool:
