@@ -207,11 +207,8 @@ class _Composite:
             c = execute.confirm(f.program, dict(start), decisions, reaches=f.body,
                                 assumptions=pin)
             if c.ok and c.initial is True:
-                steps = len(c.steps)
-                loops = [d[1] for d in decisions if d[0] == "loop"]
-                self.notes.append(f"diamond {_show(f)}: witness run confirmed "
-                                  f"{c.why}; {steps} flow{'s' * (steps != 1)}"
-                                  + (f", loop iterations {loops[0]}" if loops else ""))
+                self.notes.append(f"diamond {_show(f)}: witness run confirmed {c.why}: "
+                                  + _run_text(start, decisions, c))
                 return start, decisions, c
         return None
 
@@ -236,7 +233,8 @@ class _Composite:
             from .dynamics import witness
             t1 = time.perf_counter()
             found = witness.propose(self.model, f.program, pin, f.body,
-                                    seconds=max(self.options.bmc_seconds, 10 * self.timeout))
+                                    seconds=self._seconds(max(self.options.bmc_seconds,
+                                                              10 * self.timeout)))
             if found is not None:
                 self.notes.append(f"diamond {_show(f)}: the forward simulation proposed a run "
                                   f"in {time.perf_counter() - t1:.1f} s")
@@ -295,6 +293,11 @@ class _Composite:
                 if self.instances(ctx, m):
                     return True, []
         return False, cands
+
+    def _seconds(self, want: float) -> float:
+        """``want`` seconds, or what the run's budget (--max-seconds) leaves."""
+        left = self.options.left() if hasattr(self.options, "left") else None
+        return want if left is None else max(0.0, min(want, left))
 
     def nested(self, problem: ir.Formula) -> EntryResult:
         """A composite check of ``problem`` inside this one (quantifier
@@ -462,6 +465,33 @@ def _flat(f: ir.Formula) -> ir.Formula:
     while isinstance(f, ir.Box) and isinstance(f.body, ir.Box):
         f = ir.Box(ir.Seq(f.program, f.body.program), f.body.body)
     return f
+
+
+MAX_SHOWN = 12          # decisions of a witness spelled out in its note
+
+
+def _run_text(start, decisions, c) -> str:
+    """A witness run for people: start, decisions (the first few), flows,
+    the final state of the variables the goal reads."""
+    loops = [d[1] for d in decisions if d[0] == "loop"]
+    shown = []
+    for d in decisions[:MAX_SHOWN]:
+        if d[0] == "choice":
+            shown.append(f"choice {d[1]}")
+        elif d[0] == "any":
+            shown.append(f"{d[1]} := {d[2]}")
+        elif d[0] == "ode":
+            shown.append(f"flow {d[1]}")
+        elif d[0] == "loop":
+            shown.append(f"{d[1]} iteration{'s' * (d[1] != 1)}")
+    more = len(decisions) - MAX_SHOWN
+    steps = len(c.steps)
+    total = sum((st.duration for st in c.steps), Fraction(0))
+    return (f"from {', '.join(f'{k} = {v}' for k, v in start) or 'any state'}; "
+            + (f"{loops[0]} loop iteration{'s' * (loops[0] != 1)}, " if loops else "")
+            + f"{steps} flow{'s' * (steps != 1)} lasting {total} time units in all; decisions: "
+            + ", ".join(shown) + (f", ... ({more} more)" if more > 0 else "")
+            + "; final state: " + ", ".join(f"{k} = {v}" for k, v in c.final))
 
 
 def _state(model) -> Dict[str, Fraction]:
