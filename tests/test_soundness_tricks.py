@@ -220,18 +220,20 @@ CASES = [
     ("exp is uninterpreted: exp(x) > 1 is not proved", "Real x;", "true -> exp(x) > 1", "",
      INVALID),
     # --- outside the fragment: named, not decided ------------------------------
-    ("x' in a formula", "Real x;", "x = 0 -> [x := x + 1;]x' = 0", "", UNSUPPORTED),
-    ("x' in a test", "Real x;", "x = 0 -> [?x' = 1;]x = 0", "", UNSUPPORTED),
-    ("x' in an assignment", "Real x;", "x = 0 -> [x := x';]x = 0", "", UNSUPPORTED),
+    # x' has KeYmaera X's meaning (logic/modal.py): free before any flow
+    ("x' in a formula", "Real x;", "x = 0 -> [x := x + 1;]x' = 0", "", {"refuted"}),
+    ("x' in a test", "Real x;", "x = 0 -> [?x' = 1;]x = 0", "", VALID),
+    ("x' in an assignment", "Real x;", "x = 0 -> [x := x';]x = 0", "", {"refuted"}),
     ("old() outside an ODE annotation", "Real x;", "x = 0 -> [x := old(x) + 1;]x = 1", "",
      UNSUPPORTED),
     ("old() in a postcondition", "Real x;", "x = 0 -> [{x' = 1}]x >= old(x)", "", UNSUPPORTED),
+    # modalities under connectives are decided (composite.py): each is false
     ("a negated box (a diamond in disguise)", "Real x;", "x = 0 -> ![x := 1;]x = 1", "",
-     UNSUPPORTED),
+     {"refuted"}),
     ("a box under a disjunction", "Real x;", "x = 0 -> ([x := 1;]x = 2 | x = 1)", "",
-     UNSUPPORTED),
+     {"refuted"}),
     ("a box under an equivalence", "Real x;", "x = 0 -> ([x := 1;]x = 1 <-> false)", "",
-     UNSUPPORTED),
+     {"refuted"}),
     ("a dual game", "Real x;", "x = 0 -> [{x := 1;}^@]x = 1", "", UNSUPPORTED),
 ]
 
