@@ -53,6 +53,9 @@ from .logic.sequent import Sequent, TooMany, refutes, sequents
 from .results import Value
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
 
+# the composite checker's own queries that only look for states and starts
+PROBES = frozenset({"sequent context", "candidate start", "at the state",
+                    "diamond start fixed"})
 MAX_DEPTH = 3             # nested composite checks (quantifiers over modalities)
 MAX_INSTANCES = 8         # instances tried for an \exists over a modality
 MAX_CANDIDATES = 4        # states tried per sequent to refute it
@@ -446,6 +449,10 @@ class _Composite:
             # the probes and the ways that failed were tried, not taken: the
             # proof is the valid obligations (and the witnesses in the notes)
             results = [r if r.status == "valid" else replace(r, used=False) for r in results]
+        else:
+            # the probes only looked for states and starts: not failures
+            results = [replace(r, used=False) if r.obligation.rule in PROBES else r
+                       for r in results]
         return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
                            tuple(results), cex, tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)

@@ -43,13 +43,17 @@ def files(tmp_path_factory):
 
 # ------------------------------------------------------------ the lines
 def test_default_is_one_line_per_entry_and_a_summary(capsys):
+    from drillsmt.frontend.parser import parse_archive
     code, out, _ = check(capsys, "all", "--search", "0")
     lines = out.splitlines()
-    assert code == 0 and len(lines) == 5, out
-    for line, f in zip(lines, sorted(ENCODINGS.glob("*.kyx"))):
-        assert line.startswith("PROVED ") and f.name in line and " obligations " in line
-        assert " s " in line
-    assert lines[-1].startswith("total: 4 entries: 4 proved")
+    entries = [(f.name, e.name) for f in sorted(ENCODINGS.glob("*.kyx"))
+               for e in parse_archive(f.read_text(), str(f)).entries]
+    assert code == 0 and len(lines) == len(entries) + 1, out
+    for line, (f, e) in zip(lines, entries):
+        # every entry proved, or given the verdict its Description states
+        assert line.startswith("PROVED ") or line.endswith("as its Description states]"), line
+        assert f in line and e in line and " obligations " in line and " s " in line
+    assert lines[-1].startswith(f"total: {len(entries)} entries: ")
 
 
 def test_quiet_prints_the_summary_only_and_verbose_the_tables(capsys):
@@ -195,7 +199,7 @@ def test_max_seconds_on_check_exits_3_with_reason_budget(capsys):
     code, out, err = check(capsys, "all", "--max-seconds", "0.001", "--json")
     doc = json.loads(out)
     assert code == 3, out
-    assert [r["verdict"] for r in doc["results"]] == ["unknown"] * 4
+    assert len(doc["results"]) >= 5 and {r["verdict"] for r in doc["results"]} == {"unknown"}
     assert "--max-seconds 0.001 spent" in err and "reason: budget" in err
     with pytest.raises(SystemExit) as e:
         check(capsys, "all", "--max-seconds", "-1")
