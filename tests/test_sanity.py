@@ -153,7 +153,10 @@ def test_braking_along_the_boundary_runs():
     assert o.status == "ok", o
 
 
-@pytest.mark.parametrize("path", sorted(ENCODINGS.glob("*.kyx")), ids=lambda p: p.name)
+# model 6 is a diamond proved by a witness from its assumptions (not
+# vacuous by construction; the box sanity checks do not apply)
+@pytest.mark.parametrize("path", [p for p in sorted(ENCODINGS.glob("*.kyx"))
+                                  if p.name != "6-reach-near-d.kyx"], ids=lambda p: p.name)
 def test_the_four_models_pass_sanity(path):
     r = check_file(str(path))[0]     # model 5: its first entry is the model
     assert str(r.verdict) == "proved"
