@@ -172,6 +172,16 @@ class _Composite:
         if modal.prime_symbols(f):
             self.unsupported.append(f"a differential symbol in {_show(f)} (a loop or a flow "
                                     f"without polynomial solution)")
+        elif isinstance(f, (ir.Box, ir.Diamond)) and has_modality(f.body) \
+                and _deterministic(f.program):
+            # [a]M, <a>M with a of assignments and tests: run a exactly from
+            # the state; M decides at the state it ends in (a failed test:
+            # no run, the box true and the diamond false)
+            after = _run_exact(f.program, state)
+            if after is False:
+                value = isinstance(f, ir.Box)
+            elif after is not None:
+                value = self.atom_at(f.body, after)
         elif isinstance(f, ir.Box):
             r = self.sub(ir.Imply(pin, f), f"S{len(self._subs) + 1}")
             value = True if r.verdict == Verdict.PROVED else \
@@ -278,6 +288,8 @@ class _Composite:
                 r = self.sub(ir.Imply(ctx, m), f"S{len(self._subs) + 1}")
                 if r.verdict == Verdict.PROVED:
                     return True, []
+                if has_modality(m.body) and self.diamond_valid(ctx, m, model):
+                    return True, []
                 if r.counterexample is not None and r.counterexample.state:
                     cands.insert(0, {n: v.rational for n, v in r.counterexample.state
                                      if v.rational is not None})
@@ -289,8 +301,13 @@ class _Composite:
                              f"S{len(self._subs) + 1}")
                 if r.verdict == Verdict.PROVED:
                     return True, []
+                if has_modality(m.body) and self.diamond_valid(ctx, m, model, want=False):
+                    return True, []
             elif not positive and isinstance(m, ir.Box):
-                if self.diamond_valid(ctx, ir.Diamond(m.program, ir.Not(m.body)), model):
+                if not has_modality(m.body):
+                    if self.diamond_valid(ctx, ir.Diamond(m.program, ir.Not(m.body)), model):
+                        return True, []
+                elif self.diamond_valid(ctx, m, model, want=False):
                     return True, []
             elif positive and isinstance(m, ir.Exists):
                 if self.instances(ctx, m):
@@ -341,9 +358,11 @@ class _Composite:
                 return True
         return False
 
-    def diamond_valid(self, ctx: ir.Formula, m: ir.Diamond, model) -> bool:
-        """``ctx -> m`` valid: ``ctx`` fixes every free symbol of ``m`` to
-        the value of the solver's model, and a witness runs from there."""
+    def diamond_valid(self, ctx: ir.Formula, m: ir.Formula, model, want: bool = True) -> bool:
+        """``ctx -> m`` (``want`` False: ``ctx -> !m``) valid: ``ctx`` fixes
+        every free variable of ``m`` to the value of the solver's model, and
+        ``m`` is decided that way in that state (for a diamond: a witness
+        runs from there)."""
         if not model:
             return False
         state = _state(model)
@@ -355,7 +374,9 @@ class _Composite:
                                "diamond start fixed", _show(m))
             if st != "valid":
                 return False
-        return self.witness(m, _pin(state, names)) is not None
+        if want and isinstance(m, ir.Diamond) and not has_modality(m.body):
+            return self.witness(m, _pin(state, names)) is not None
+        return self.atom_at(m, {x: state.get(x, Fraction(0)) for x in free_symbols(m)}) is want
 
     def refute(self, s: Sequent, cands) -> Optional[Dict[str, Fraction]]:
         names = set()
@@ -456,6 +477,34 @@ class _Composite:
         return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
                            tuple(results), cex, tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)
+
+
+def _deterministic(a) -> bool:
+    """Only assignments and tests: one run at most from any state."""
+    if isinstance(a, ir.Seq):
+        return _deterministic(a.first) and _deterministic(a.second)
+    return isinstance(a, (ir.Assign, ir.Test)) and not (
+        isinstance(a, ir.Test) and has_modality(a.cond)) and not (
+        isinstance(a, ir.Assign) and modal.is_prime(a.var))
+
+
+def _run_exact(a, state):
+    """The state after the deterministic program ``a`` in exact arithmetic,
+    False when a test fails (no run), None when not exactly computable."""
+    env = dict(state)
+    todo = [a]
+    try:
+        while todo:
+            b = todo.pop(0)
+            if isinstance(b, ir.Seq):
+                todo[:0] = [b.first, b.second]
+            elif isinstance(b, ir.Assign):
+                env[b.var] = evaluate.term(b.term, env)
+            elif not evaluate.formula(b.cond, env):
+                return False
+    except (evaluate.NotExact, KeyError, ZeroDivisionError):
+        return None
+    return env
 
 
 def _instance(x: str, c: ir.Term, body: ir.Formula) -> ir.Formula:

@@ -83,3 +83,29 @@ def test_the_drill_can_reach_near_d():
     [r] = check_file(str(ENCODINGS / "6-reach-near-d.kyx"), options=Options(timeout=10))
     assert r.verdict == Verdict.PROVED
     assert any("witness run confirmed" in n for n in r.notes)
+
+
+def test_box_of_a_loop_diamond_at_a_fixed_start():
+    # x = 0: [x := x + 1]<loop>x >= 3 holds (from x = 1, two iterations)
+    assert result("x = 0 -> [x := x + 1;]<{x := x + 1;}*>x >= 3").verdict == Verdict.PROVED
+    # and its negation is refuted only with the inner diamond decided
+    r = result("x = 0 -> ![x := x + 1;]<{x := x + 1;}*>x >= 3")
+    assert r.verdict == Verdict.REFUTED
+
+
+def test_box_of_a_loop_diamond_with_a_failed_test_is_vacuous():
+    # ?x > 5 fails from x = 0: no run, the box holds whatever the diamond
+    assert result("x = 0 -> [?x > 5;]<{x := x - 1;}*>x >= 100").verdict == Verdict.PROVED
+
+
+def test_diamond_of_a_loop_box_at_a_fixed_start():
+    # <x := 2>[loop x := x + 1]x >= 1 holds at x = 0 (x >= 2 is invariant);
+    # <x := -2>[...]x >= 1 does not
+    assert result("x = 0 -> <x := 2;>[{x := x + 1;}*]x >= 1").verdict == Verdict.PROVED
+    assert result("x = 0 -> <x := -2;>[{x := x + 1;}*]x >= 1").verdict == Verdict.REFUTED
+
+
+def test_a_fixed_start_is_needed_for_the_state_argument():
+    # true from x = 0 (x becomes 1), false from x = 1 (2, 4, ... never 1):
+    # the state argument from one start must not prove it for all
+    assert result("[x := x + 1;]<{x := x + 2;}*>x = 1").verdict != Verdict.PROVED
