@@ -130,6 +130,14 @@ class _Composite:
         assumptions), once per problem."""
         problem = _flat(problem)
         hit = self._subs.get(problem)
+        modal_part = problem.right if isinstance(problem, ir.Imply) else problem
+        if hit is None and modal.prime_symbols(modal_part):
+            # the box rules and the executors read x' as a plain symbol, not
+            # as the flow's right-hand side: never hand them one
+            why = f"a differential symbol in {_show(modal_part)}"
+            self.unsupported.append(why)
+            hit = self._subs[problem] = EntryResult(self.file, self.name, Verdict.UNSUPPORTED,
+                                                    0.0, f"unsupported: {why}")
         if hit is None:
             # fresh symbols (quantified variables) and x' are state of the sub-problem
             extra = free_symbols(problem) - self.model.constants
@@ -213,6 +221,9 @@ class _Composite:
         """A run of ``f.program`` from the state ``pin`` fixes that ends in
         ``f.body``, confirmed by the rigorous executor; None if none found."""
         from .dynamics import execute
+        if modal.prime_symbols(f):
+            self.unsupported.append(f"a differential symbol in {_show(f)}")
+            return None
         if has_modality(f.body):
             self.unsupported.append(f"a modality inside the diamond {_show(f)}")
             return None

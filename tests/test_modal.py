@@ -242,3 +242,12 @@ def test_modal_loop_invariant_not_inductive_is_not_proved():
 def test_modal_loop_invariant_with_a_loop_inside_is_unsupported():
     r = result("x >= 0 -> [{x := x + 1;}*@invariant([{y := y;}*]x >= 0)]x >= 0")
     assert r.verdict == Verdict.UNSUPPORTED and "loop invariant" in r.message
+
+
+def test_x_prime_is_never_handed_to_the_box_rules_or_the_executor():
+    # x' = x along {x' = x}: the domain holds always, x = e^t grows; read as
+    # a plain symbol c the domain would say x = c, runs of duration 0 only,
+    # and "x stays x0" would be proved. It must not be.
+    for p in ["x = 1 -> [{{x' = x & x' = x}}*]x <= 1 | y = 1",
+              "x = 1 -> !(<{{x' = x & x' = x}}*>x >= 2)"]:
+        assert verdict(p) != Verdict.PROVED, p
