@@ -275,7 +275,10 @@ class _Composite:
         """Is sequent ``i`` proved? Also returns candidate states that may
         refute it (from the solver's and the pipeline's counterexamples)."""
         label = f"sequent {i}"
-        ctx = s.context
+        # a modal assumption used as far as it is decided: what it implies
+        # at once (its zero-iteration or duration-zero case) joins the context
+        ctx = conj([s.context] + [c for c in map(_at_once, s.modal_antecedent)
+                                  if c is not None])
         cands: List[Dict[str, Fraction]] = []
         st, model = self.valid((ctx,), ir.FalseF(), "sequent context", label)
         if st == "valid":
@@ -488,6 +491,20 @@ class _Composite:
         return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
                            tuple(results), cex, tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)
+
+
+def _at_once(m: ir.Formula) -> Optional[ir.Formula]:
+    """A first-order consequence of a modal assumption: ``[a*]P`` gives P
+    (zero iterations), ``[{x'=f & Q}]P`` gives ``Q -> P`` (duration 0);
+    None where there is none here (or P is not first order)."""
+    if not isinstance(m, ir.Box) or has_modality(m.body) or modal.prime_symbols(m):
+        return None
+    if isinstance(m.program, ir.Loop):
+        return m.body
+    if isinstance(m.program, ir.ODE):
+        dom = m.program.domain
+        return m.body if dom is None else ir.Imply(dom, m.body)
+    return None
 
 
 def _deterministic(a) -> bool:

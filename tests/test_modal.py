@@ -251,3 +251,13 @@ def test_x_prime_is_never_handed_to_the_box_rules_or_the_executor():
     for p in ["x = 1 -> [{{x' = x & x' = x}}*]x <= 1 | y = 1",
               "x = 1 -> !(<{{x' = x & x' = x}}*>x >= 2)"]:
         assert verdict(p) != Verdict.PROVED, p
+
+
+def test_a_modal_assumption_gives_its_zero_iteration_case():
+    # [loop]x >= 1 implies x >= 1 (zero iterations): valid
+    assert verdict("[{x := x + 1;}*]x >= 1 -> x >= 1") == Verdict.PROVED
+    # it does not give x >= 2 (x = 1 keeps [loop]x >= 1 and breaks x >= 2)
+    assert verdict("[{x := x + 1;}*]x >= 1 -> x >= 2") != Verdict.PROVED
+    # nor does a flow's box give its goal outside the domain: x = -1 with
+    # domain x >= 0 makes [{x' = 1 & x >= 0}]false true, and x < 0
+    assert verdict("[{x' = 1 & x >= 0}]false -> x >= 0", ("x",)) != Verdict.PROVED
