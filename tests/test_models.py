@@ -82,13 +82,31 @@ VALID = ["projects-benchmarks-basic.kyx", "projects-benchmarks-essential.kyx",
          "projects-lics-bouncing-ball.kyx", "release-basictutorial.kyx"]
 
 
+# SOURCES.md calls every entry of nonlinear2.kyx valid, but this one's
+# Problem is `t=0 & \forall eps (...)` with no `->`: false in every state
+# with t != 0 (it has no Tactic either). Its refutation must name such a state.
+NOT_VALID_AS_WRITTEN = {"Benchmarks/Nonlinear/Laub-Loomis Stability"}
+
+
+@pytest.mark.slow
+def test_laub_loomis_as_written_is_refuted_at_t_not_zero(corpus_dir):
+    rs = check_file(str(corpus_dir / "projects-benchmarks-nonlinear2.kyx"), timeout=1,
+                    synthesis=False)
+    [r] = [r for r in rs if r.entry in NOT_VALID_AS_WRITTEN]
+    if r.verdict == Verdict.REFUTED:
+        assert dict((n, v.rational) for n, v in r.counterexample.state)["t"] != 0
+    else:
+        assert r.verdict != Verdict.PROVED
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", VALID)
 def test_valid_files_are_never_refuted(corpus_dir, name):
     # synthesis cannot refute (a failed proposal leaves the goals as written):
     # off here, for time; benchmarks/automation.py runs the corpus with it
     rs = check_file(str(corpus_dir / name), timeout=1, synthesis=False)
-    assert rs and not [r.entry for r in rs if r.verdict == Verdict.REFUTED]
+    assert rs and not [r.entry for r in rs if r.verdict == Verdict.REFUTED
+                       and r.entry not in NOT_VALID_AS_WRITTEN]
     assert not [r.message for r in rs if "internal error" in r.message]
 
 
