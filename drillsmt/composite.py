@@ -107,6 +107,7 @@ class _Composite:
         self.unknown: List[str] = []
         self.count = 0
         self.depth = 0
+        self.evidence: Dict[ir.Formula, Counterexample] = {}
         self._approximate = False
         self._atoms: Dict[tuple, Optional[bool]] = {}
         self._subs: Dict[ir.Formula, EntryResult] = {}
@@ -194,6 +195,8 @@ class _Composite:
             r = self.sub(ir.Imply(pin, f), f"S{len(self._subs) + 1}")
             value = True if r.verdict == Verdict.PROVED else \
                 False if r.verdict == Verdict.REFUTED else None
+            if value is False and r.counterexample is not None:
+                self.evidence.setdefault(f, r.counterexample)    # the run, for reports
         elif isinstance(f, ir.Diamond):
             if self.witness(f, pin) is not None:
                 value = True
@@ -469,11 +472,16 @@ class _Composite:
         if fresh:
             why += "; " + ", ".join(f"{y} is the value of the quantified {x}"
                                     for y, x in sorted(fresh.items()))
+        run = next((self.evidence[a] for a in s.succedent if a in self.evidence), None)
         cex = Counterexample(obligation=where, branch=where,
                              state=tuple((n, Value.of(v)) for n, v in sorted(state.items())),
                              genuine=True, explanation=why,
                              initial=tuple(sorted(state)), classification="genuine counterexample",
-                             replay_explanation=why)
+                             replay_explanation=why if run is None else
+                             f"{why}; the box's run: {run.replay_explanation or run.explanation}",
+                             run=None if run is None else run.run,
+                             violated="" if run is None else run.violated,
+                             final=() if run is None else run.final)
         return self.result(Verdict.REFUTED, f"refuted: the Problem is false in the state "
                                              f"{shown} ({where}: every atom decided there)",
                            t0, cex)
@@ -486,8 +494,8 @@ class _Composite:
             results = [r if r.status == "valid" else replace(r, used=False) for r in results]
         else:
             # the probes only looked for states and starts: not failures
-            results = [replace(r, used=False) if r.obligation.rule in PROBES else r
-                       for r in results]
+            results = [replace(r, used=False) if r.obligation.rule in PROBES
+                       and r.status != "valid" else r for r in results]
         return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
                            tuple(results), cex, tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)
