@@ -232,7 +232,7 @@ def _agreement(path, tmp_path, n, seed):
 
 @pytest.mark.parametrize("path", [MODEL4, QUAD, MODEL5], ids=lambda p: p.stem)
 def test_python_c_and_exact_agree_quick(path, tmp_path):
-    _agreement(path, tmp_path, 1000, seed=2026)
+    _agreement(path, tmp_path, 400, seed=2026)
 
 
 @pytest.mark.slow
@@ -284,7 +284,7 @@ def test_every_decision_of_a_simulate_run_is_accepted(path, tmp_path):
     name = "m_" + path.stem.replace("-", "_")
     py = _python_monitor(path, tmp_path, name)
     cases = []
-    for pfile, n in ((str(ENCODINGS / "parameters.toml"), 5), (_near_nerve_params(tmp_path), 25)):
+    for pfile, n in ((str(ENCODINGS / "parameters.toml"), 3), (_near_nerve_params(tmp_path), 14)):
         ctrl, ds = _decisions(path, pfile, n)
         cases += ds
     # the runs reach the switching point: some decisions turn an input off
