@@ -19,7 +19,7 @@ def run(*args, cwd=ROOT):
 
 def test_check_all_proves_the_five_models():
     # model 5's third entry (a converse, false by design) is refuted: exit 1
-    code, out, err = run("check", "all")
+    code, out, err = run("check", "all", "-v")
     assert code == 1, out + err
     assert out.count("verdict: PROVED") == 6 and out.count("verdict: REFUTED") == 1
     assert "total: 7 entries: 6 proved, 1 refuted" in out
@@ -112,7 +112,7 @@ def test_other_files_are_still_checked_after_a_bad_one(tmp_path):
     bad = write(tmp_path, "bad.kyx", "ArchiveEntry")
     code, out, _ = run("check", bad, str(ROOT / "encodings" / "1-basic-motion.kyx"))
     assert code == 2
-    assert "verdict: PROVED" in out
+    assert "\nPROVED " in out
 
 
 def test_usage_errors_exit_2():

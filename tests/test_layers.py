@@ -70,7 +70,7 @@ LAYER = {
     "export": "top", "certificate": "top", "mutate": "top", "bench": "top",
     "simulation": "top", "bounded": "top", "fuzzing": "top",
     "monitor": "top",       # generates runtime monitors from a model; decides nothing
-    "commands.*": "top",
+    "commands.*": "top", "junit": "top", "progress": "top",
 }
 
 # ------------------------------------------------------------ trusted core
