@@ -45,11 +45,14 @@ def files(tmp_path_factory):
 def test_default_is_one_line_per_entry_and_a_summary(capsys):
     code, out, _ = check(capsys, "all", "--search", "0")
     lines = out.splitlines()
-    assert code == 0 and len(lines) == 5, out
-    for line, f in zip(lines, sorted(ENCODINGS.glob("*.kyx"))):
-        assert line.startswith("PROVED ") and f.name in line and " obligations " in line
-        assert " s " in line
-    assert lines[-1].startswith("total: 4 entries: 4 proved")
+    # model 5 has three entries; its third (a converse, false by design) is refuted
+    assert code == 1 and len(lines) == 8, out
+    files = [f.name for f in sorted(ENCODINGS.glob("*.kyx"))
+             for _ in range(3 if f.name == "5-exact-drift.kyx" else 1)]
+    for i, (line, name) in enumerate(zip(lines, files)):
+        assert line.startswith("REFUTED " if i == 6 else "PROVED "), line
+        assert name in line and " obligations " in line and " s " in line
+    assert lines[-1].startswith("total: 7 entries: 6 proved, 1 refuted")
 
 
 def test_quiet_prints_the_summary_only_and_verbose_the_tables(capsys):

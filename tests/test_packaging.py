@@ -119,15 +119,17 @@ def test_every_command_starts_from_a_plain_install(installed):
 def test_check_all_outside_the_checkout_uses_the_packaged_models(installed):
     py, away = installed
     p = _run([str(py), "-m", "drillsmt", "check", "all", "--json"], cwd=away, env=_clean_env())
-    assert p.returncode == 0, p.stdout[-2000:] + p.stderr
+    # model 5's converse entry is refuted by design: exit 1
+    assert p.returncode == 1, p.stdout[-2000:] + p.stderr
     doc = json.loads(p.stdout)
-    assert [r["verdict"] for r in doc["results"]] == ["proved"] * 4
+    assert [r["verdict"] for r in doc["results"]] == ["proved"] * 6 + ["refuted"]
     for r in doc["results"]:
         assert r["file"].startswith(str(py.parent.parent)) and str(ROOT) not in r["file"]
-    shipped = sorted(os.path.basename(r["file"]) for r in doc["results"])
+    shipped = sorted({os.path.basename(r["file"]) for r in doc["results"]})
     assert shipped == sorted(f.name for f in (ROOT / "encodings").glob("*.kyx"))
     p = _run([str(py), "-m", "drillsmt", "check", "all"], cwd=away, env=_clean_env())
-    assert p.returncode == 0 and p.stdout.splitlines()[-1].startswith("total: 4 entries: 4 proved")
+    assert p.returncode == 1 and \
+        p.stdout.splitlines()[-1].startswith("total: 7 entries: 6 proved, 1 refuted")
     # the default parameter set ships too (simulate reads it)
     p = _run([str(py), "-m", "drillsmt", "simulate",
               str(ROOT / "encodings" / "1-basic-motion.kyx"), "--json"], cwd=away,
