@@ -70,7 +70,7 @@ def test_fuzz_budget_lists_what_was_not_fuzzed():
                          "0.001", "--json")
     assert code == 3, out + err
     doc = json.loads(out)
-    assert doc["results"] == [] and len(doc["not_fuzzed"]) == 4
+    assert doc["results"] == [] and len(doc["not_fuzzed"]) == 7     # model 5: three entries
     assert all(e["verdict"] == "unknown" and e["reason"] == "budget" for e in doc["not_fuzzed"])
     assert "reason: budget" in err
 

@@ -198,7 +198,7 @@ def test_max_seconds_on_check_exits_3_with_reason_budget(capsys):
     code, out, err = check(capsys, "all", "--max-seconds", "0.001", "--json")
     doc = json.loads(out)
     assert code == 3, out
-    assert [r["verdict"] for r in doc["results"]] == ["unknown"] * 4
+    assert [r["verdict"] for r in doc["results"]] == ["unknown"] * 7     # model 5: three entries
     assert "--max-seconds 0.001 spent" in err and "reason: budget" in err
     with pytest.raises(SystemExit) as e:
         check(capsys, "all", "--max-seconds", "-1")
