@@ -213,6 +213,16 @@ def controller(model) -> Controller:
 _FUNCS = ("abs", "min", "max")
 
 
+def _int_exponent(e) -> Optional[int]:
+    """The integer of an exponent ``n`` or ``-n`` written as a number, else None."""
+    if isinstance(e, ir.Number) and e.value.denominator == 1:
+        return int(e.value)
+    if isinstance(e, ir.Neg):
+        n = _int_exponent(e.arg)
+        return None if n is None else -n
+    return None
+
+
 def _check_supported(x) -> None:
     if isinstance(x, (ir.Number, ir.Var, ir.TrueF, ir.FalseF)):
         return
@@ -220,9 +230,9 @@ def _check_supported(x) -> None:
         return _check_supported(x.arg)
     if isinstance(x, ir.BinOp):
         if x.op == "^":
-            e = x.right
-            if not (isinstance(e, ir.Number) and e.value.denominator == 1):
+            if _int_exponent(x.right) is None:
                 raise MonitorError(f"`{printer.term(x)}`: only integer powers can be monitored")
+            return _check_supported(x.left)
         _check_supported(x.left)
         return _check_supported(x.right)
     if isinstance(x, ir.FuncApp) and x.name in _FUNCS and len(x.args) == (1 if x.name == "abs"
@@ -239,8 +249,8 @@ def _check_supported(x) -> None:
         _check_supported(x.left)
         return _check_supported(x.right)
     try:
-        what = f"`{printer.formula(x)}`"
-    except Exception:       # a term, or a node the printer does not know
+        what = f"`{printer.term(x) if isinstance(x, ir.FuncApp) else printer.formula(x)}`"
+    except Exception:       # a node the printer does not know
         what = type(x).__name__
     raise MonitorError(f"cannot monitor {what}: the generator encloses + - * / ^n, "
                        f"abs, min, max and comparisons")
@@ -268,6 +278,13 @@ def _rterm(t, env) -> Optional[Fraction]:
             return None
         return {"abs": lambda: abs(args[0]), "min": lambda: min(args),
                 "max": lambda: max(args)}[t.name]()
+    if t.op == "^":
+        a, n = _rterm(t.left, env), _int_exponent(t.right)
+        if a is None:
+            return None
+        if n < 0:
+            return None if a == 0 else 1 / a ** (-n)
+        return a ** n
     a, b = _rterm(t.left, env), _rterm(t.right, env)
     if a is None or b is None:
         return None
@@ -277,12 +294,7 @@ def _rterm(t, env) -> Optional[Fraction]:
         return a - b
     if t.op == "*":
         return a * b
-    if t.op == "/":
-        return None if b == 0 else a / b
-    n = int(b)
-    if n < 0:
-        return None if a == 0 else 1 / a ** (-n)
-    return a ** n
+    return None if b == 0 else a / b            # "/"
 
 
 def _and(a, b):
@@ -402,7 +414,7 @@ class _Emitter:
         if isinstance(t, ir.FuncApp):
             return self.call(t.name, *[self.term(a) for a in t.args])
         if t.op == "^":
-            n = int(t.right.value)
+            n = _int_exponent(t.right)
             base = self.term(t.left)
             if n < 0:
                 return self.call("div", self.const(Fraction(1)), self.call("pow", base, str(-n)))

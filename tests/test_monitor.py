@@ -386,3 +386,34 @@ def test_cli_usage_errors(tmp_path):
     code, err = run(str(MODEL5), "-o", str(tmp_path), "--entry", "nope")
     assert code == 2 and "no entry named 'nope'" in err
     assert list(tmp_path.iterdir()) == []
+
+
+GENERIC = """ArchiveEntry "generic"
+Definitions Real k; End.
+ProgramVariables Real x; Real y; Real z; End.
+Problem x >= 0 -> [{
+  { y := *; ?(y^2 >= x*(1/3) & y != 0 -> y/y = 1); ++ y := -k; }
+  { z := x + y^-1; ?(abs(z) <= max(k, 2) | !(min(z, x) > 1/10)); ++ ?(y = k <-> x = 0); z := 0; }
+  {x' = 1}
+}*] x >= 0 End.
+End.
+"""
+
+
+def test_a_generic_controller_agrees_with_the_exact_reference(tmp_path):
+    # implication, equivalence, negation, abs/min/max, a negative power, a
+    # division that may be undefined (y = 0), two choices in sequence
+    f = tmp_path / "generic.kyx"
+    f.write_text(GENERIC)
+    ctrl = monitor.controller(_model(f))
+    assert ctrl.choices == ("y",) and len(ctrl.paths) == 4
+    py = _python_monitor(f, tmp_path, "mg")
+    vals = [-2.0, -1.0, -0.5, 0.0, 0.1, 1 / 3, 0.5, 1.0, 2.0, 3.0]
+    cases = [({"k": k, "x": x, "y": 0.0, "z": 0.0}, {"y": y})
+             for k in vals[::2] for x in vals for y in vals]
+    p = [py.monitor(pre, ch) for pre, ch in cases]
+    e = [monitor.exact(ctrl, pre, ch) for pre, ch in cases]
+    assert not [c for c, a, b in zip(cases, p, e) if a and not b]     # sound
+    assert sum(a == b for a, b in zip(p, e)) >= 0.95 * len(cases) and 0 < sum(e) < len(cases)
+    if GCC:
+        assert CMonitor(f, tmp_path, "mg")(cases) == p
