@@ -105,6 +105,7 @@ class _Composite:
         self.notes: List[str] = []
         self.unsupported: List[str] = []
         self.unknown: List[str] = []
+        self.errors: List[str] = []     # a sub-check's error (solvers disagree, a bug)
         self.count = 0
         self.depth = 0
         self.evidence: Dict[ir.Formula, Counterexample] = {}
@@ -154,7 +155,7 @@ class _Composite:
             elif hit.verdict == Verdict.UNKNOWN:
                 self.unknown.append(hit.message)
             elif hit.verdict == Verdict.ERROR:
-                self.unknown.append(hit.message)
+                self.errors.append(hit.message)
         return hit
 
     # ---------------------------------------------------- atoms at a state
@@ -352,6 +353,7 @@ class _Composite:
         self.notes += inner.notes
         self.unsupported += inner.unsupported
         self.unknown += inner.unknown
+        self.errors += inner.errors
         return r
 
     def instances(self, ctx: ir.Formula, f: ir.Exists) -> bool:
@@ -487,6 +489,9 @@ class _Composite:
                            t0, cex)
 
     def result(self, verdict, message, t0, cex=None) -> EntryResult:
+        if self.errors:
+            # a solver is wrong somewhere, or drillsmt is: nothing is claimed
+            verdict, message, cex = Verdict.ERROR, f"error: {self.errors[0]}", None
         results = self.results
         if verdict == Verdict.PROVED:
             # the probes and the ways that failed were tried, not taken: the

@@ -261,3 +261,17 @@ def test_a_modal_assumption_gives_its_zero_iteration_case():
     # nor does a flow's box give its goal outside the domain: x = -1 with
     # domain x >= 0 makes [{x' = 1 & x >= 0}]false true, and x < 0
     assert verdict("[{x' = 1 & x >= 0}]false -> x >= 0", ("x",)) != Verdict.PROVED
+
+
+def test_an_error_in_a_modal_atom_claims_nothing(monkeypatch):
+    # a sub-check that errs (e.g. solvers disagreeing) makes the entry an
+    # error even where another way would decide it
+    from drillsmt import composite
+    real = composite._Composite.sub
+
+    def erring(self, problem, label):
+        r = real(self, problem, label)
+        self.errors.append("forced error")
+        return r
+    monkeypatch.setattr(composite._Composite, "sub", erring)
+    assert verdict("x = 0 -> (x > 5 | [{x := x + 1;}*]x < 2)") == Verdict.ERROR
