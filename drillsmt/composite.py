@@ -67,7 +67,8 @@ def wanted(problem: ir.Formula) -> bool:
     an ``x'`` anywhere, or a modality under ``| ! <-> \\forall \\exists`` or on
     the left of ``->`` (a ``\\forall`` becomes a fresh symbol by an
     assignment, which bounded model checking can then run)."""
-    if any(isinstance(n, (ir.Diamond, ir.Differential)) for n in nodes(problem)):
+    if any(isinstance(n, ir.Diamond) for n in nodes(problem)) or \
+            any(isinstance(n, ir.Differential) for n in modal.outside_annotations(problem)):
         return True
 
     def bad(f) -> bool:

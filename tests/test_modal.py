@@ -275,3 +275,12 @@ def test_an_error_in_a_modal_atom_claims_nothing(monkeypatch):
         return r
     monkeypatch.setattr(composite._Composite, "sub", erring)
     assert verdict("x = 0 -> (x > 5 | [{x := x + 1;}*]x < 2)") == Verdict.ERROR
+
+
+def test_x_prime_in_an_ode_annotation_stays_with_the_box_rules():
+    # the rules read a cut's x' themselves (STTT Example 10's v' = a -> ...)
+    from drillsmt import composite
+    f = problem_of("x >= 0 -> [{x' = 1 & true}@invariant(x' = 1 -> x >= old(x))]x >= 0", ("x",))
+    assert not composite.wanted(f)
+    assert verdict("x >= 0 -> [{x' = 1 & true}@invariant(x' = 1 -> x >= old(x))]x >= 0",
+                   ("x",)) == Verdict.PROVED

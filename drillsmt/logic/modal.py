@@ -95,13 +95,13 @@ def with_prime_symbols(f):
             return _replace(a, first=program(a.first), second=program(a.second))
         if isinstance(a, ir.Choice):
             return _replace(a, left=program(a.left), right=program(a.right))
+        # annotations keep their x' as written: the rules give an ODE cut's
+        # x' its meaning themselves and refuse it in a loop invariant
         if isinstance(a, ir.Loop):
-            return _replace(a, body=program(a.body),
-                            invariants=tuple(form(j) for j in a.invariants))
+            return _replace(a, body=program(a.body))
         if isinstance(a, ir.ODE):
             return _replace(a, eqs=tuple((x, term(r)) for x, r in a.eqs),
-                            domain=None if a.domain is None else form(a.domain),
-                            invariants=tuple(form(j) for j in a.invariants))
+                            domain=None if a.domain is None else form(a.domain))
         return a
     return form(f)
 
@@ -111,10 +111,31 @@ def _replace(node, **kw):
     return replace(node, **kw)
 
 
+def outside_annotations(node):
+    """Every node of ``node`` except those inside ``@invariant`` annotations."""
+    todo = [node]
+    while todo:
+        n = todo.pop()
+        yield n
+        if isinstance(n, ir.Loop):
+            todo.append(n.body)
+        elif isinstance(n, ir.ODE):
+            todo += [r for _, r in n.eqs] + ([n.domain] if n.domain is not None else [])
+        else:
+            from ..frontend.walk import children
+            todo += list(children(n))
+
+
 def prime_symbols(node) -> set:
-    return {n for n in free_symbols(node) if is_prime(n)} | \
-        {prime(n.name) for n in nodes(node)
-         if isinstance(n, ir.Differential) and isinstance(n.arg, ir.Var)}
+    """The x' a formula or program reads outside its annotations (as
+    symbols ``x'`` or still as differentials)."""
+    out = set()
+    for n in outside_annotations(node):
+        if isinstance(n, ir.Var) and is_prime(n.name):
+            out.add(n.name)
+        elif isinstance(n, ir.Differential):
+            out.add(prime(n.arg.name) if isinstance(n.arg, ir.Var) else "(e)'")
+    return out
 
 
 class Reducer:
