@@ -31,6 +31,7 @@ from ..results import SolverResult
 
 GRACE = 1.0          # seconds past a query's limit before its worker is killed
 _RETIRE = ("retire", None)   # a worker's last message when it must be replaced
+_READY = ("ready", None)     # a worker has parsed a batch's formulas and starts its first item
 
 
 def _vm_bytes() -> int:
@@ -78,15 +79,32 @@ def _stopped(item, reason: str, seconds: float):
     return SolverResult("unknown", seconds, reason, solver=name)
 
 
+def _prepare(batch) -> None:
+    """Parse the Z3 items' formulas in a few calls of Z3's parser, not one
+    per formula (``z3backend.prepare``); the time it takes is bounded like a
+    query's (the parent starts the first item's clock at ``_READY``, and
+    until then counts it against the first item's limit; the rest of a
+    batch whose worker was lost is sent without this step)."""
+    qs = [item[2] for _, item in batch if item[1] == "z3"]
+    if len(qs) > 1:
+        try:
+            z3backend.prepare(qs)
+        except Exception:      # only a cache: each query parses its own formulas then
+            pass
+
+
 def _serve(conn, memory_mb: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # the parent handles Ctrl-C
     if memory_mb:
         _bound_memory(memory_mb)
     while True:
         try:
-            batch = conn.recv()
+            prepare, batch = conn.recv()
         except (EOFError, OSError):
             return
+        if prepare:
+            _prepare(batch)
+            conn.send(_READY)
         for i, item in batch:
             conn.send((i, run_item(item, memory_mb)))
             if solvers.ABANDONED:
@@ -113,10 +131,10 @@ class _Worker:
         self.todo: list = []          # [(index, item)] sent, not answered, in order
         self.started = 0.0            # when the worker began todo[0]
 
-    def send(self, batch):
+    def send(self, batch, prepare: bool = True):
         self.todo = list(batch)
         self.started = time.perf_counter()
-        self.conn.send(self.todo)
+        self.conn.send((prepare, self.todo))
 
     def kill(self):
         try:
@@ -145,15 +163,15 @@ class Pool:
             w = self.workers[k] = _Worker(self.memory_mb)
         return w
 
-    def _send(self, k: int, part) -> _Worker:
+    def _send(self, k: int, part, prepare: bool = True) -> _Worker:
         w = self._worker(k)
         try:
-            w.send(part)
+            w.send(part, prepare)
         except OSError:           # it left between the check and the send
             w.kill()
             self.workers[k] = None
             w = self._worker(k)
-            w.send(part)
+            w.send(part, prepare)
         return w
 
     def close(self):
@@ -187,6 +205,9 @@ class Pool:
                             if msg == _RETIRE:
                                 self._retire(k, w)
                                 break
+                            if msg == _READY:     # parsed: the first item starts now
+                                w.started = time.perf_counter()
+                                continue
                             i, res = msg
                             out[i] = res
                             w.todo.pop(0)
@@ -210,7 +231,7 @@ class Pool:
         self.workers[k] = None
         rest, w.todo = w.todo, []
         if rest:
-            self._send(k, rest)
+            self._send(k, rest, prepare=False)
 
     def _lost(self, k: int, w: _Worker, out: list, why: str):
         """Worker ``w`` was killed or died on its current query: that query
@@ -229,4 +250,6 @@ class Pool:
         self.workers[k] = None
         rest, w.todo = w.todo[1:], []
         if rest:
-            self._send(k, rest)
+            # without the batch parse: should it be what overran, the rest
+            # must not lose one query after another to it
+            self._send(k, rest, prepare=False)

@@ -61,7 +61,7 @@ _MODEL = z3.Then("simplify", "propagate-values", "solve-eqs", "qfnra-nlsat")
 
 # the result types are the vocabulary's (``drillsmt.results``); named here
 # too, as they always were
-__all__ = ["SEED", "VERSION", "Value", "SolverResult", "Query", "Session", "check_valid",
+__all__ = ["SEED", "VERSION", "Value", "SolverResult", "Query", "Session", "check_valid", "prepare",
            "contradictory", "contradictory_query", "solve", "satisfiable"]
 
 
@@ -98,7 +98,7 @@ _ASTS_LIMIT = 50_000
 
 
 def _ast(smt: str, texts) -> z3.BoolRef:
-    key = (smt, frozenset().union(*(t.funs for t in texts)))
+    key = (smt, texts[0].funs if len(texts) == 1 else frozenset().union(*(t.funs for t in texts)))
     a = _ASTS.get(key)
     if a is None:
         if len(_ASTS) > _ASTS_LIMIT:
@@ -106,6 +106,91 @@ def _ast(smt: str, texts) -> z3.BoolRef:
         [a] = z3.parse_smt2_string(f"{smtlib.declarations(texts)}\n(assert {smt})")
         _ASTS[key] = a
     return a
+
+
+_PREPARE_CHARS = 200_000      # SMT-LIB characters parsed per call of ``prepare``
+_PREPARE_CALLS = 10           # calls per ``prepare`` at most (the rest: ``_ast``, one by one)
+
+
+def _signatures(t) -> dict:
+    """SMT-LIB symbol -> what its declaration declares, for the texts of ``t``."""
+    out = {smtlib.symbol(c): "Real" for c in t.consts}
+    out.update((b, "Real") for b in t.bound)
+    out.update((smtlib.symbol(n), (arity, sort)) for n, arity, sort in t.funs)
+    return out
+
+
+def prepare(queries) -> int:
+    """Parse the hypotheses and goals of ``queries`` that are not parsed yet,
+    many per call of Z3's parser: each call costs about half a millisecond
+    before it reads a character, more than most formulas take to parse, so
+    one call per formula (``_ast``) spends a few tenths of a second on
+    ``check all``. The ASTs are the very ones ``_ast`` would make (Z3 shares
+    equal terms), stored under the same keys. Texts whose symbols are
+    declared differently elsewhere in the batch (a name as a constant here
+    and a function there) are left to ``_ast``. Returns how many were
+    parsed. A failure parses nothing here: ``_ast`` then parses each alone."""
+    todo, seen, decl = [], set(), {}
+    clash = set()
+    for q in queries:
+        for t in list(q.hypotheses) + [q.goal]:
+            key = (t.smt, t.funs)
+            if key in seen or key in _ASTS:
+                continue
+            seen.add(key)
+            sig = _signatures(t)
+            for name, d in sig.items():
+                if decl.setdefault(name, d) != d:
+                    clash.add(name)
+            todo.append((key, t, sig))
+    todo = [(k, t) for k, t, sig in todo if not clash.intersection(sig)]
+    done, k = 0, 0
+    for _ in range(_PREPARE_CALLS):
+        if k >= len(todo):
+            break
+        chunk, size = [], 0
+        while k < len(todo) and (not chunk or size + len(todo[k][1].smt) <= _PREPARE_CHARS):
+            chunk.append(todo[k])
+            size += len(todo[k][1].smt)
+            k += 1
+        texts = [t for _, t in chunk]
+        try:
+            asts = z3.parse_smt2_string(smtlib.declarations(texts) + "\n" +
+                                        "\n".join(f"(assert {t.smt})" for t in texts))
+        except z3.Z3Exception:
+            continue
+        if len(asts) != len(chunk):
+            continue
+        if len(_ASTS) + len(chunk) > _ASTS_LIMIT:
+            _ASTS.clear()
+        for j, (key, _) in enumerate(chunk):
+            _ASTS[key] = asts[j]
+        done += len(chunk)
+    return done
+
+
+# And, Or and Not of Boolean ASTs of the main context: the same C calls as
+# z3.And, z3.Or and z3.Not, without their per-argument casts and sort checks
+# (about a tenth of a query's Python time)
+def _array(args):
+    arr = (z3.Ast * len(args))()
+    for k, a in enumerate(args):
+        arr[k] = a.as_ast()
+    return arr
+
+
+def _and(args) -> z3.BoolRef:
+    ctx = args[0].ctx
+    return z3.BoolRef(z3.Z3_mk_and(ctx.ref(), len(args), _array(args)), ctx)
+
+
+def _or(args) -> z3.BoolRef:
+    ctx = args[0].ctx
+    return z3.BoolRef(z3.Z3_mk_or(ctx.ref(), len(args), _array(args)), ctx)
+
+
+def _not(a: z3.BoolRef) -> z3.BoolRef:
+    return z3.BoolRef(z3.Z3_mk_not(a.ctx.ref(), a.as_ast()), a.ctx)
 
 
 def _add(s: z3.Solver, assertions) -> None:
@@ -172,11 +257,11 @@ def _assertions(hs, goal):
     plain += [_ast(fact, texts) for fact in smtlib.root_facts(texts)]    # roots' definitions
     dividing = [_ast(h.smt, [h]) for h in hs if h.divisors]
     if goal is not None:
-        dividing.append(z3.Not(_ast(goal.smt, [goal])))
+        dividing.append(_not(_ast(goal.smt, [goal])))
     if not zeros:
         return plain + dividing, []
-    core = z3.And(*dividing) if dividing else z3.BoolVal(True)
-    return plain + [z3.Or(core, *[z for _, z in zeros])], zeros
+    core = _and(dividing) if dividing else z3.BoolVal(True)
+    return plain + [_or([core] + [z for _, z in zeros])], zeros
 
 
 def solve(q: Query, timeout_s: float) -> SolverResult:
@@ -212,20 +297,29 @@ def solve(q: Query, timeout_s: float) -> SolverResult:
     return _result(Status.INVALID, seconds, "", values, uninterpreted)
 
 
+_CONSTS: dict = caches.table("z3: real constants by name")
+
+
+def _const(name: str) -> z3.ArithRef:
+    c = _CONSTS.get(name)
+    if c is None:
+        c = _CONSTS[name] = z3.Real(smtlib.symbol(name).strip("|"))
+    return c
+
+
 def _model_values(m: z3.ModelRef, texts) -> Tuple[Tuple[str, "Value"], ...]:
     names = set()
     for t in texts:
         names |= t.consts
-    out = []
-    for name in sorted(names):
-        out.append((name, _value(m.eval(z3.Real(smtlib.symbol(name).strip("|")),
-                                        model_completion=True))))
-    return tuple(out)
+    return tuple((name, _value(m.eval(_const(name), model_completion=True)))
+                 for name in sorted(names))
 
 
 def _value(v) -> Value:
     if z3.is_rational_value(v):
-        q = Fraction(v.numerator_as_long(), v.denominator_as_long())
+        # the numeral's exact text ("p/q" or "p"), read without z3.py's
+        # numerator and denominator objects
+        q = Fraction(z3.Z3_get_numeral_string(v.ctx_ref(), v.as_ast()))
         return Value.of(q)
     if z3.is_algebraic_value(v):
         approx = v.approx(20)
