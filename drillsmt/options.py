@@ -71,7 +71,9 @@ class Options:
     ``bmc_timeout``. ``replay_seconds`` / ``replay_budget``: per replay and
     per entry. ``explain``: replays may integrate flows numerically (for a
     report; never refutes). ``sanity``: vacuity diagnostics on proved
-    entries. ``solver``: one of ``SOLVER_CHOICES``; ``memory_mb``: bound per
+    entries. ``solver``: one of ``SOLVER_CHOICES``; ``cross_check``: a
+    portfolio waits for every solver and makes each disagreement an error
+    (False: the first definitive answer wins); ``memory_mb``: bound per
     solver process (0: none); ``jobs``: worker processes; ``hard``: time
     limits enforced by killing workers (False: solve in this process).
     ``synthesis``: on entries not proved as written, try the synthesis
@@ -93,6 +95,7 @@ class Options:
     explain: bool = False
     sanity: bool = True
     solver: str = "z3"
+    cross_check: bool = False
     memory_mb: int = 0
     jobs: int = 1
     hard: bool = True

@@ -104,13 +104,15 @@ def test_portfolio_proves_a_model():
 
 def test_a_solver_that_contradicts_the_others_makes_an_error(monkeypatch):
     """A lying solver (exact countermodels for everything) in the
-    portfolio: the entry is an error, never proved, and says why."""
+    portfolio under --cross-check: the entry is an error, never proved, and
+    says why (the first-answer portfolio: tests/test_portfolio.py)."""
     def liar(q, timeout_s):
         return z3backend.SolverResult("invalid", 0.0, "", (), False, "liar")
     monkeypatch.setitem(solvers._SOLVE, "yices", liar)
     monkeypatch.setattr(yicesbackend, "missing", lambda: "")
     # the worker is forked with the liar in place
-    [r] = checker.check_file(MODEL1, options=checker.Options(solver="portfolio"))
+    [r] = checker.check_file(MODEL1, options=checker.Options(solver="portfolio",
+                                                             cross_check=True))
     assert r.verdict == Verdict.ERROR and solvers.DISAGREE in r.message
 
 

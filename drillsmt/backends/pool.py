@@ -1,7 +1,8 @@
 """The solver processes of one run, as a context manager.
 
 ``with SolverPool(solver, jobs, memory_mb) as pool:`` gives ``pool.solve``
-(one result per query from the chosen solver or the portfolio) and
+(one result per query from the chosen solver or the portfolio: the first
+definitive answer, or with ``cross_check`` every solver's, combined) and
 ``pool.run`` (raw worker items). Worker processes (``worker.Pool``) are
 forked on the first query and killed when the ``with`` block ends, so a run
 leaves nothing behind and two runs with different settings never share
@@ -25,15 +26,17 @@ class SolverPool:
     per process (MB, 0: none), whether limits are hard."""
 
     def __init__(self, solver: str = "z3", jobs: int = 1, memory_mb: int = 0,
-                 hard: bool = True):
+                 hard: bool = True, cross_check: bool = False):
         self.solver, self.jobs, self.memory_mb, self.hard = solver, max(1, jobs), memory_mb, hard
+        self.cross_check = cross_check
         self._pool: Optional[worker.Pool] = None
         self._closed = False
 
     @classmethod
     def of(cls, options) -> "SolverPool":
         """The pool an ``options.Options`` asks for."""
-        return cls(options.solver, options.jobs, options.memory_mb, options.hard)
+        return cls(options.solver, options.jobs, options.memory_mb, options.hard,
+                   options.cross_check)
 
     def __enter__(self) -> "SolverPool":
         return self
@@ -51,6 +54,11 @@ class SolverPool:
     def stops(self) -> int:
         """Workers killed at a time limit so far (for tests and reports)."""
         return self._pool.stops if self._pool is not None else 0
+
+    @property
+    def stopped(self) -> int:
+        """Solver workers a first-answer portfolio stopped so far."""
+        return self._pool.stopped if self._pool is not None else 0
 
     def _workers(self) -> Optional[worker.Pool]:
         if not self.hard:
@@ -78,13 +86,17 @@ class SolverPool:
 
     def solve(self, queries, timeout: float) -> list:
         """One result per query from the configured solver. A portfolio in
-        worker processes asks every available solver each query as items
-        of their own, then combines the answers per query in the solvers'
-        fixed order (so that the same input gives the same report; all
-        answers are awaited anyway, to see every disagreement)."""
+        worker processes races the available solvers (``worker.Pool.race``):
+        the first definitive answer settles a query and the others are
+        stopped. With ``cross_check`` it asks every available solver each
+        query as items of their own and waits for all, then combines the
+        answers per query in the solvers' fixed order (so that the same
+        input gives the same report, and every disagreement is seen)."""
         if self.solver != "portfolio" or self._workers() is None:
             return self.run([("solve", self.solver, q, timeout) for q in queries])
         names: List[str] = solvers.available()
+        if not self.cross_check:
+            return self._pool.race(list(queries), names, timeout)
         flat = self.run([("solve", n, q, timeout) for n in names for q in queries])
         out = []
         for i in range(len(queries)):

@@ -96,6 +96,23 @@ def combine(answers: List[Tuple[str, SolverResult]], seconds: float) -> SolverRe
                         solver="portfolio")
 
 
+def definitive(r: SolverResult, q: Query) -> bool:
+    """Does ``r`` settle query ``q`` on its own, so that a first-answer
+    portfolio may stop the other solvers? Only a literal unsat ("valid"),
+    or a countermodel that is exact (rational values, no stand-ins, no
+    divisor zero) and survives the re-check in exact arithmetic
+    (``z3backend.model_holds``). "unknown", and a model that fails the
+    re-check or cannot be re-checked, settle nothing: the others go on."""
+    if r.status == "valid":
+        return True
+    if r.status != "invalid" or r.approximate or r.reason or not r.model:
+        return False
+    try:
+        return z3backend.model_holds(q, r.model)
+    except Exception:           # z3 rejects the re-check: not re-checked, no answer
+        return False
+
+
 # Set when a portfolio query left a solver thread running past its limit
 # (cvc5 ignores its own limit at times): the answers of the others stand,
 # and the worker process that holds the stray thread retires (``worker``).

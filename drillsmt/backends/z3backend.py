@@ -61,7 +61,7 @@ _MODEL = z3.Then("simplify", "propagate-values", "solve-eqs", "qfnra-nlsat")
 
 # the result types are the vocabulary's (``drillsmt.results``); named here
 # too, as they always were
-__all__ = ["SEED", "VERSION", "Value", "SolverResult", "Query", "Session", "check_valid", "prepare",
+__all__ = ["SEED", "VERSION", "Value", "SolverResult", "Query", "Session", "check_valid", "prepare", "model_holds",
            "contradictory", "contradictory_query", "solve", "satisfiable"]
 
 
@@ -326,6 +326,37 @@ def _value(v) -> Value:
         q = Fraction(approx.numerator_as_long(), approx.denominator_as_long())
         return Value(v.sexpr(), "~" + decimal(q), None)
     return Value(str(v), str(v), None)
+
+
+def model_holds(q: Query, model) -> bool:
+    """Does ``model`` (name -> ``Value``, any solver's) satisfy the query's
+    negation in exact arithmetic: every hypothesis true, the goal false and
+    every divisor non-zero? The portfolio's re-check of a countermodel
+    (``solvers.definitive``). Each formula gets the model's rationals
+    substituted and is simplified by Z3 to ``true`` or ``false`` (ground
+    rational arithmetic is exact); anything else, a value missing or
+    irrational, a quantifier or an uninterpreted symbol, is "no"."""
+    hs, g = list(q.hypotheses), q.goal
+    texts = hs + [g]
+    if any(t.quantified or t.uninterpreted for t in texts):
+        return False
+    env = dict(model)
+    names = set().union(*(t.consts for t in texts))
+    pairs = []
+    for name in sorted(names):
+        v = env.get(name)
+        if v is None or v.rational is None:
+            return False
+        r = v.rational
+        pairs.append((_const(name), z3.RealVal(f"{r.numerator}/{r.denominator}")))
+
+    def value(a):
+        return z3.simplify(z3.substitute(a, *pairs)) if pairs else z3.simplify(a)
+    divisors = {smt for t in texts for _, smt in t.divisors}
+    true = [_ast(h.smt, [h]) for h in hs] + [_ast(f, texts) for f in smtlib.root_facts(texts)]
+    true.append(_not(_ast(g.smt, [g])))
+    zero = [_ast(f"(= {smt} 0.0)", texts) for smt in sorted(divisors)]
+    return all(z3.is_true(value(a)) for a in true) and all(z3.is_false(value(z)) for z in zero)
 
 
 def satisfiable(hypotheses, timeout_s: float, session: Optional[Session] = None) -> str:

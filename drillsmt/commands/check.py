@@ -51,8 +51,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="bounded model checking depth on entries not proved "
                         f"(default {opts.BMC_DEPTH}; 0: none)")
     c.add_argument("--solver", choices=opts.SOLVER_CHOICES, default="z3",
-                   help="who decides the obligations (portfolio: all available ones, "
-                        "every disagreement an error; default z3)")
+                   help="who decides the obligations (portfolio: all available ones, the "
+                        "first definitive answer wins; default z3)")
+    c.add_argument("--cross-check", action="store_true",
+                   help="with --solver portfolio: wait for every solver, every disagreement "
+                        "an error")
     c.add_argument("--memory", type=int, default=0, metavar="MB",
                    help="memory bound per solver process in MB (default: none)")
     c.add_argument("--no-synthesis", action="store_true",
@@ -69,6 +72,7 @@ def options_of(args) -> opts.Options:
     """The run's options from the parsed arguments (already validated)."""
     return opts.Options(timeout=args.timeout, search=args.search, bmc_depth=args.bmc,
                         explain=args.report is not None, solver=args.solver,
+                        cross_check=args.cross_check,
                         memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
@@ -87,6 +91,8 @@ def _usage(args):
         return "--bmc must be 0 or more"
     if args.memory < 0:
         return "--memory must be 0 or more"
+    if args.cross_check and args.solver != "portfolio":
+        return "--cross-check needs --solver portfolio"
     return None
 
 
