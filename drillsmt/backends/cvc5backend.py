@@ -26,7 +26,8 @@ _LOADED: dict = {}
 
 
 def _load():
-    """Import cvc5 on first use (``check`` with Z3 never pays for it)."""
+    """Import cvc5 on first use (``check`` with Z3 never pays for it, nor
+    does a portfolio in which cvc5 is never asked)."""
     global _cvc5
     if not _LOADED:
         try:
@@ -39,7 +40,18 @@ def _load():
 
 
 def missing() -> str:
-    """Why cvc5 cannot run here ("" if it can)."""
+    """Why cvc5 cannot run here ("" if it can). Before the first query
+    this only looks for the package (importing it takes about 0.1 s); an
+    installed package that fails to import is said then, as the reason of
+    each "unknown"."""
+    if not _LOADED:
+        import importlib.util
+        try:
+            found = importlib.util.find_spec("cvc5") is not None
+        except (ImportError, ValueError):
+            found = False
+        if found:
+            return ""
     _load()
     return _LOADED["missing"]
 
@@ -50,6 +62,7 @@ def version() -> str:
 
 
 def solve(q: Query, timeout_s: float) -> SolverResult:
+    _load()
     if missing():
         return SolverResult("unknown", 0.0, f"unsupported: {missing()}", solver="cvc5")
     NAME = f"cvc5 {version()}"

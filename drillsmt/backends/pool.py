@@ -78,11 +78,12 @@ class SolverPool:
         return self._pool
 
     def run(self, items) -> list:
-        """One result per ``worker`` item, in order."""
+        """One result per ``worker`` item, in order (for a portfolio, on the
+        workers of the leading solver: the items here are Z3's)."""
         pool = self._workers()
         if pool is None:
             return [worker.run_item(it, self.memory_mb) for it in items]
-        return pool.run(items)
+        return pool.run(items, width=self.jobs)
 
     def solve(self, queries, timeout: float) -> list:
         """One result per query from the configured solver. A portfolio in

@@ -43,6 +43,14 @@ def missing(name: str) -> str:
     return {"z3": lambda: "", "cvc5": cvc5backend.missing, "yices": yicesbackend.missing}[name]()
 
 
+def load(name: str) -> None:
+    """Import solver ``name``'s library now (``missing`` only looks for
+    it): a first-answer portfolio does so in the parent before it forks that
+    solver's first worker, so that later workers inherit it."""
+    if name == "cvc5":
+        cvc5backend.version()
+
+
 def available() -> List[str]:
     return [n for n in NAMES if not missing(n)]
 

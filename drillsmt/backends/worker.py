@@ -232,12 +232,14 @@ class Pool:
                 w.kill()
                 self.workers[k] = None
 
-    def run(self, items) -> list:
+    def run(self, items, width: Optional[int] = None) -> list:
+        """``width``: use only the first that many workers (a portfolio's
+        Z3 items go to Z3's, whose parsed formulas they share)."""
         out: list = [None] * len(items)
         indexed = list(enumerate(items))
         # contiguous slices: neighbouring obligations share hypotheses, which
         # a batch pickles once and a worker parses once
-        n = min(self.jobs, len(indexed)) or 1
+        n = min(width or self.jobs, self.jobs, len(indexed)) or 1
         size = -(-len(indexed) // n)
         busy = {}
         for k in range(n):
@@ -331,6 +333,7 @@ class Pool:
             for k, todo in waiting.items():
                 todo[:] = [i for i in todo if out[i] is None]
                 if todo and k not in busy:
+                    solvers.load(names[k // per])     # imported here, inherited by forks
                     busy[k] = self._send(k, [item(i, names[k // per]) for i in todo])
                     todo.clear()
 
