@@ -107,7 +107,8 @@ def check_file(path: str, timeout: Optional[float] = None, explain: Optional[boo
     try:
         text = read_text(path)
     except DrillsmtError as e:
-        return [EntryResult(path, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
+        return [EntryResult(file=path, entry="", verdict=Verdict.ERROR,
+                            seconds=time.perf_counter() - t0, message=str(e))]
     return check_text(text, path, timeout, explain, search, synthesis=synthesis,
                       ignore_annotations=ignore_annotations, options=options, pool=pool)
 
@@ -127,11 +128,12 @@ def _deep_inputs():
 
 def _too_deep(file: str, t0: float, entry: str = "") -> EntryResult:
     what = f'entry "{entry}"' if entry else "the archive"
-    return EntryResult(file, entry, Verdict.ERROR, time.perf_counter() - t0,
-                       f"{file}: {what} is nested too deeply for drillsmt (more than about "
-                       f"{RECURSION_LIMIT} levels of nested formulas, programs or terms; each "
-                       f"'&', '|', ';' and parenthesis adds one): split it, e.g. into "
-                       f"Definitions")
+    return EntryResult(file=file, entry=entry, verdict=Verdict.ERROR,
+                       seconds=time.perf_counter() - t0,
+                       message=f"{file}: {what} is nested too deeply for drillsmt (more than "
+                               f"about {RECURSION_LIMIT} levels of nested formulas, programs or "
+                               f"terms; each '&', '|', ';' and parenthesis adds one): split it, "
+                               f"e.g. into Definitions")
 
 
 def check_text(text: str, file: str = "<string>", timeout: Optional[float] = None,
@@ -149,18 +151,21 @@ def check_text(text: str, file: str = "<string>", timeout: Optional[float] = Non
         try:
             archive = parse_archive(text, file, recover=True)
         except DrillsmtError as e:
-            return [EntryResult(file, "", Verdict.ERROR, time.perf_counter() - t0, str(e))]
+            return [EntryResult(file=file, entry="", verdict=Verdict.ERROR,
+                                seconds=time.perf_counter() - t0, message=str(e))]
         except RecursionError:
             return [_too_deep(file, t0)]
         except Exception as e:  # a bug in the front end: this file fails, the others run
-            return [EntryResult(file, "", Verdict.ERROR, time.perf_counter() - t0,
-                                f"{file}: internal error (please report): "
-                                f"{type(e).__name__}: {e}")]
+            return [EntryResult(file=file, entry="", verdict=Verdict.ERROR,
+                                seconds=time.perf_counter() - t0,
+                                message=f"{file}: internal error (please report): "
+                                        f"{type(e).__name__}: {e}")]
         out = []
         for e in archive.in_order():
             t1 = time.perf_counter()
             if isinstance(e, ir.BrokenEntry):     # not read: an error, the others go on
-                out.append(EntryResult(file, e.name, Verdict.ERROR, 0.0, e.message))
+                out.append(EntryResult(file=file, entry=e.name, verdict=Verdict.ERROR, seconds=0.0,
+                                       message=e.message))
                 continue
             try:
                 out.append(check_entry(file, text, archive, e, options, pool))
@@ -185,15 +190,17 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
     try:
         model = elaborate(entry, file, text, archive.shared_definitions)
     except Unsupported as e:
-        return EntryResult(file, entry.name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
-                           f"unsupported: {e.construct}")
+        return EntryResult(file=file, entry=entry.name, verdict=Verdict.UNSUPPORTED,
+                           seconds=time.perf_counter() - t0, message=f"unsupported: {e.construct}")
     except DrillsmtError as e:
-        return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0, str(e))
+        return EntryResult(file=file, entry=entry.name, verdict=Verdict.ERROR,
+                           seconds=time.perf_counter() - t0, message=str(e))
     except RecursionError:
         raise                # too deep: check_text says so
     except Exception as e:  # a bug in drillsmt: say so, never "proved"
-        return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
-                           f"internal error (please report): {type(e).__name__}: {e}")
+        return EntryResult(file=file, entry=entry.name, verdict=Verdict.ERROR,
+                           seconds=time.perf_counter() - t0,
+                           message=f"internal error (please report): {type(e).__name__}: {e}")
     if options.ignore_annotations:
         from .synthesis import strip_annotations
         model = strip_annotations(model)
@@ -201,13 +208,14 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         generator = ObligationGenerator(model)
         goals = generator.generate()
     except Unsupported as e:
-        return EntryResult(file, entry.name, Verdict.UNSUPPORTED, time.perf_counter() - t0,
-                           f"unsupported: {e.construct}")
+        return EntryResult(file=file, entry=entry.name, verdict=Verdict.UNSUPPORTED,
+                           seconds=time.perf_counter() - t0, message=f"unsupported: {e.construct}")
     except RecursionError:
         raise                # too deep: check_text says so
     except Exception as e:  # a bug in drillsmt: say so, never "proved"
-        return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
-                           f"internal error (please report): {type(e).__name__}: {e}")
+        return EntryResult(file=file, entry=entry.name, verdict=Verdict.ERROR,
+                           seconds=time.perf_counter() - t0,
+                           message=f"internal error (please report): {type(e).__name__}: {e}")
     session = z3backend.Session()
     ok, results, notes, _ = _solve_goals(goals, timeout, session, pool)
     bounded = _once(lambda: _bounded(model, options)) if options.bmc_depth > 0 else None
@@ -375,11 +383,13 @@ def solve_all(obligations: List[Obligation], timeout: float, session, pool: Solv
     work = []
     for i, ob in enumerate(obligations):
         if ob.failure:
-            out[i] = ObligationResult(ob, "failed", 0.0, ob.failure)
+            out[i] = ObligationResult(obligation=ob, status="failed", seconds=0.0,
+                                      reason=ob.failure)
             continue
         q = session.query(ob.hypotheses, ob.goal)
         if isinstance(q, SolverResult):
-            out[i] = ObligationResult(ob, q.status, q.seconds, q.reason, solver=q.solver)
+            out[i] = ObligationResult(obligation=ob, status=q.status, seconds=q.seconds,
+                                      reason=q.reason, solver=q.solver)
         else:
             work.append((i, q))
     if cache is not None:
@@ -391,7 +401,8 @@ def solve_all(obligations: List[Obligation], timeout: float, session, pool: Solv
         answers = pool.solve([q for _, q in work], timeout)
     for (i, _), r in zip(work, answers):
         ob = obligations[i]
-        out[i] = ObligationResult(ob, r.status, r.seconds, r.reason, r.model, solver=r.solver,
+        out[i] = ObligationResult(obligation=ob, status=r.status, seconds=r.seconds,
+                                  reason=r.reason, model=r.model, solver=r.solver,
                                   approximate=r.approximate)
     return out
 
@@ -427,7 +438,8 @@ def _infeasible_branches(goals, timeout: float, session,
         why = f"infeasible branch: its path condition is contradictory (one query for " \
               f"{len(obs)} obligations)"
         for k, ob in enumerate(obs):
-            out[ob.id] = ObligationResult(ob, "valid", seconds if k == 0 else 0.0, why,
+            out[ob.id] = ObligationResult(obligation=ob, status="valid",
+                                          seconds=seconds if k == 0 else 0.0, reason=why,
                                           solver=f"z3 {z3backend.VERSION}")
     return out
 
@@ -493,10 +505,10 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     if clash:
         # a solver is wrong somewhere: nothing about this entry can be trusted
         c = clash[0]
-        return EntryResult(file, name, Verdict.ERROR, seconds,
-                           f"error: {c.obligation.id} {c.obligation.rule} on "
-                           f"{c.obligation.branch}: {c.reason}", tuple(results), None,
-                           tuple(notes))
+        return EntryResult(file=file, entry=name, verdict=Verdict.ERROR, seconds=seconds,
+                           message=f"error: {c.obligation.id} {c.obligation.rule} on "
+                                   f"{c.obligation.branch}: {c.reason}",
+                           obligations=tuple(results), counterexample=None, notes=tuple(notes))
     live = [r for r in results if r.used]
     # An AnyOf that failed keeps every option's results as "used": the
     # verdict then looks at all of them.
@@ -539,21 +551,24 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                                           f"model: {why}{seen}") if rep is not None else \
                     rp.Replayed(rp.GENUINE, f"confirmed in exact arithmetic: {why}")
             replays[r.obligation.id] = rep
-            return EntryResult(file, name, Verdict.REFUTED, seconds,
-                               f"refuted: {r.obligation.rule} on {r.obligation.branch} has a "
-                               f"real counterexample ({why})", tuple(results),
-                               cex_of(r, True, why), tuple(notes))
+            return EntryResult(file=file, entry=name, verdict=Verdict.REFUTED, seconds=seconds,
+                               message=f"refuted: {r.obligation.rule} on {r.obligation.branch} "
+                                       f"has a real counterexample ({why})",
+                               obligations=tuple(results), counterexample=cex_of(r, True, why),
+                               notes=tuple(notes))
     # Replay the solver's models with the true dynamics: a run from an
     # initial state that breaks the postcondition, re-checked rigorously,
     # refutes the Problem even where the proof used cuts.
     def refuted_by(r, rep, how):
         replays[r.obligation.id] = rep
-        return EntryResult(file, name, Verdict.REFUTED, seconds,
-                           f"refuted: {how} {r.obligation.id} {r.obligation.rule} on "
-                           f"{r.obligation.branch} with the true dynamics gives a real "
-                           f"counterexample: "
-                           f"{rep.explanation}", tuple(results),
-                           cex_of(r, True, rep.explanation, True), tuple(notes))
+        return EntryResult(file=file, entry=name, verdict=Verdict.REFUTED, seconds=seconds,
+                           message=f"refuted: {how} {r.obligation.id} {r.obligation.rule} on "
+                                   f"{r.obligation.branch} with the true dynamics gives a real "
+                                   f"counterexample: "
+                                   f"{rep.explanation}",
+                           obligations=tuple(results),
+                           counterexample=cex_of(r, True, rep.explanation, True),
+                           notes=tuple(notes))
 
     def genuine(rep):
         return rep is not None and rep.classification == "genuine counterexample" \
@@ -573,8 +588,9 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
     if bad and bounded is not None:
         cex, said = bounded()
         if cex is not None:
-            return EntryResult(file, name, Verdict.REFUTED, seconds, said, tuple(results), cex,
-                               tuple(notes))
+            return EntryResult(file=file, entry=name, verdict=Verdict.REFUTED, seconds=seconds,
+                               message=said, obligations=tuple(results), counterexample=cex,
+                               notes=tuple(notes))
         if said:
             notes = notes + [said]
     for r, rep in _searched(invalid, replays, constants, explain, search, budget):
@@ -587,18 +603,19 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
             _, why = confirm(first)
             cex = cex_of(first, False, why)
         what = first.reason or ("invalid" if first.status == "invalid" else "failed")
-        return EntryResult(file, name, Verdict.UNPROVED, seconds,
-                           f"unproved: {first.obligation.id} {first.obligation.rule} on "
-                           f"{first.obligation.branch}: {what}", tuple(results), cex, tuple(notes))
+        return EntryResult(file=file, entry=name, verdict=Verdict.UNPROVED, seconds=seconds,
+                           message=f"unproved: {first.obligation.id} {first.obligation.rule} on "
+                                   f"{first.obligation.branch}: {what}",
+                           obligations=tuple(results), counterexample=cex, notes=tuple(notes))
     if unknown:
         u = unknown[0]
-        return EntryResult(file, name, Verdict.UNKNOWN, seconds,
-                           f"unknown: {u.obligation.id} {u.obligation.rule} on "
-                           f"{u.obligation.branch}: {u.reason}", tuple(results), None,
-                           tuple(notes))
-    return EntryResult(file, name, Verdict.PROVED, seconds,
-                       f"proved: {len(live)} obligations valid", tuple(results), None,
-                       tuple(notes))
+        return EntryResult(file=file, entry=name, verdict=Verdict.UNKNOWN, seconds=seconds,
+                           message=f"unknown: {u.obligation.id} {u.obligation.rule} on "
+                                   f"{u.obligation.branch}: {u.reason}",
+                           obligations=tuple(results), counterexample=None, notes=tuple(notes))
+    return EntryResult(file=file, entry=name, verdict=Verdict.PROVED, seconds=seconds,
+                       message=f"proved: {len(live)} obligations valid",
+                       obligations=tuple(results), counterexample=None, notes=tuple(notes))
 
 
 def _failure_modes(goal) -> list:

@@ -19,8 +19,10 @@ from .results import (EXIT_ERROR, EXIT_FAILED, EXIT_PROVED, EXIT_UNDECIDED,  # n
                       Status, Value, Verdict, exit_code)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ObligationResult:
+    """One obligation's answer. Built by keyword, as ``Counterexample`` and
+    ``EntryResult`` are (several fields of the same types are easy to swap)."""
     obligation: Obligation
     status: Status                    # valid | invalid | unknown | failed
     seconds: float
@@ -85,8 +87,9 @@ class Sanity:
         return any(i.status == "vacuous" for i in self.items)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class EntryResult:
+    """One entry's verdict and what it rests on (built by keyword)."""
     file: str
     entry: str
     verdict: Verdict

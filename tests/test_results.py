@@ -31,7 +31,7 @@ def test_results_read_plain_strings_as_statuses():
     with pytest.raises(ValueError):
         SolverResult("proved", 0.1)            # not a status: a bug, said loudly
     from drillsmt.verdict import ObligationResult
-    o = ObligationResult(None, "failed", 0.0)
+    o = ObligationResult(obligation=None, status="failed", seconds=0.0)
     assert o.status is Status.FAILED
 
 
@@ -89,3 +89,15 @@ def test_no_private_name_is_imported_across_modules_outside_dynamics():
             bad += [f"{path.relative_to(ROOT)}: {a.name} from {node.module}"
                     for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
     assert not bad, bad
+
+
+def test_obligation_and_entry_results_are_built_by_keyword():
+    """As Counterexample: positional construction (a dozen fields of
+    similar types, easy to swap) is refused."""
+    from drillsmt.verdict import EntryResult, ObligationResult, Verdict
+    with pytest.raises(TypeError):
+        ObligationResult(None, "failed", 0.0)
+    with pytest.raises(TypeError):
+        EntryResult("f.kyx", "e", Verdict.PROVED, 0.0, "proved")
+    e = EntryResult(file="f.kyx", entry="e", verdict=Verdict.PROVED, seconds=0.0, message="m")
+    assert e.obligations == () and e.counterexample is None

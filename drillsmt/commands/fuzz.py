@@ -113,8 +113,11 @@ def _report(model, r, directory: str) -> List[str]:
                          classification=cls, replay_explanation=v.explanation, run=v.trace,
                          violated=v.violated)
     verdict = Verdict.REFUTED if genuine else Verdict.UNPROVED
-    e = EntryResult(r.file, r.entry, verdict, r.seconds, f"fuzz: {v.explanation}",
-                    (ObligationResult(ob, "invalid", 0.0, "", state),), cex)
+    e = EntryResult(file=r.file, entry=r.entry, verdict=verdict, seconds=r.seconds,
+                    message=f"fuzz: {v.explanation}",
+                    obligations=(ObligationResult(obligation=ob, status="invalid", seconds=0.0,
+                                                  reason="", model=state),),
+                    counterexample=cex)
     [base] = report_names([e])
     return write_entry_report(e, directory, base)
 
