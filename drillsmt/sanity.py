@@ -77,6 +77,10 @@ class _Asker:
         # facts known unsatisfiable (and so is every extension of them):
         # the checker's infeasible branches, and our own unsat answers
         self.unsat: List[tuple] = list(unsat)
+        # answers asked ahead in one batch (``prefetch``): (facts, answer,
+        # seconds), and their seconds not yet counted in ``spent``
+        self.ready: List[tuple] = []
+        self.prepaid = 0.0
 
     def covered(self, hyps: tuple) -> bool:
         n = len(hyps)
@@ -87,6 +91,36 @@ class _Asker:
         return any(len(u) <= n and all(a is b or a == b for a, b in zip(u, hyps))
                    for u in self.unsat)
 
+    def prefetch(self, questions) -> None:
+        """Ask ``questions`` (tuples of facts) in one batch of the solver
+        processes, before ``ask`` needs them: one round trip instead of one
+        each. Only at the start (nothing spent yet), and only where
+        ``ask`` would query now; the answers wait in ``ready`` and are
+        counted (``queries``, ``spent``) when ``ask`` takes them, so the
+        items and counts are those of asking one by one. The batch's time
+        is charged to the budget (``spent``) at once, so a pathological
+        batch ends the later questions early, never later."""
+        if self.run is None or self.spent > 0:
+            return
+        todo, seen = [], set()
+        for hyps in questions:
+            key = tuple(map(id, hyps))
+            if not hyps or key in seen or self.covered(hyps) or self.refuted(hyps):
+                continue
+            q = self.session.query(hyps, ir.FalseF())
+            if isinstance(q, SolverResult):
+                continue
+            seen.add(key)
+            todo.append((key, hyps, q))
+        if len(todo) < 2:
+            return
+        limit = min(self.timeout, BUDGET)
+        t0 = time.perf_counter()
+        answers = self.run([("satisfiable", "z3", q, limit) for _, _, q in todo])
+        seconds = time.perf_counter() - t0
+        self.ready = [(hyps, ans, seconds / len(todo)) for (_, hyps, _), ans in zip(todo, answers)]
+        self.prepaid = seconds
+
     def ask(self, hyps: tuple) -> str:
         """"sat", "unsat" or "unknown". A model that needs a stand-in for a
         built-in or a division by zero is no witness: "unknown"."""
@@ -96,11 +130,17 @@ class _Asker:
             return "sat"
         if self.refuted(hyps):
             return "unsat"
-        if self.spent >= BUDGET:
+        if self.spent + self.prepaid >= BUDGET:
             return "unknown"
+        hit = self._take(hyps)
+        if hit is not None:
+            self.queries += 1
+            self.spent += hit[2]
+            self.prepaid -= hit[2]
+            return self._record(hyps, hit[1])
         self.queries += 1
         t0 = time.perf_counter()
-        limit = min(self.timeout, BUDGET - self.spent)
+        limit = min(self.timeout, BUDGET - self.spent - self.prepaid)
         if self.run is None:
             ans = z3backend.satisfiable(hyps, limit, self.session)
         else:
@@ -110,6 +150,18 @@ class _Asker:
             ans = "unknown" if isinstance(q, SolverResult) else \
                 self.run([("satisfiable", "z3", q, limit)])[0]
         self.spent += time.perf_counter() - t0
+        return self._record(hyps, ans)
+
+    def _take(self, hyps: tuple):
+        """The answer asked ahead for these very facts (equal formulas: a
+        condition built again is a new object), taken out; or None."""
+        for k, hit in enumerate(self.ready):
+            h = hit[0]
+            if len(h) == len(hyps) and all(a is b or a == b for a, b in zip(h, hyps)):
+                return self.ready.pop(k)
+        return None
+
+    def _record(self, hyps: tuple, ans: str) -> str:
         if ans == "unsat":
             self.unsat.append(hyps)
         elif ans == "sat":
@@ -155,7 +207,11 @@ def check(sites: Sequence[Site], results: Sequence[ObligationResult], timeout: f
     for s in sites:
         if s.kind == "ode":
             odes.setdefault(id(s.ode), []).append(s)
-    ode_items = [_ode_item(group, asker) for group in odes.values()]
+    flows = {k: [_Flow.at(s) for s in group] for k, group in odes.items()}
+    # the first question of each ODE (usually its answer) in one batch
+    first = [_ordered(fl, asker)[0] for fl in flows.values() if fl]
+    asker.prefetch([fl.base + (fl.runs(0),) for fl in first if fl.runs(0) is not None])
+    ode_items = [_ode_item(group, asker, flows[k]) for k, group in odes.items()]
     seen = set()
     for s in sites:
         if s.kind == "problem" and s.facts not in seen:
@@ -237,16 +293,20 @@ def _test_item(group: List[Site], asker: _Asker) -> Optional[SanityItem]:
 
 
 # ------------------------------------------------------------------ ODEs
-def _ode_item(group: List[Site], asker: _Asker) -> SanityItem:
+def _ordered(flows: List["_Flow"], asker: _Asker) -> List["_Flow"]:
+    """The starts in the order ``_ode_item`` tries them: those known to be
+    infeasible last (they cost no query, and need none once another start
+    shows the ODE running)."""
+    return sorted(flows, key=lambda fl: asker.refuted(fl.plain))
+
+
+def _ode_item(group: List[Site], asker: _Asker, flows=None) -> SanityItem:
     a = group[0].ode
     what = _clip("{" + printer.program(a).strip().strip("{};").strip() + "}", 80)
     # Cheapest first on each start: the strict interior of the domain (no
     # derivative), then boundary atoms with one, two, ... Lie derivatives.
     starts, verdicts = [], []
-    flows = [_Flow.at(s) for s in group]
-    # starts known to be infeasible last: they cost no query, and need none
-    # once another start shows the ODE running
-    flows.sort(key=lambda fl: asker.refuted(fl.plain))
+    flows = _ordered([_Flow.at(s) for s in group] if flows is None else flows, asker)
     for fl in flows:
         s = fl.site
         r = fl.runs(0)

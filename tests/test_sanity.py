@@ -268,3 +268,28 @@ def test_the_vacuous_mutant_of_model_4_is_flagged(tmp_path):
     assert str(r.verdict) == "proved" and r.sanity.vacuous
     [o] = items(r, status="vacuous")
     assert o.check == "ode" and "t' = 1" in o.what and "false at every start" in o.explanation
+
+
+@pytest.mark.parametrize("name", ["1-basic-motion.kyx", "2-angular-motion.kyx",
+                                  "3-friction.kyx"])
+def test_batched_first_questions_give_the_items_and_counts_of_one_by_one(name, monkeypatch):
+    """The first question of every ODE goes to the solver processes in one
+    batch (``_Asker.prefetch``): the items, counts and queries are those of
+    asking one by one, with fewer round trips."""
+    from dataclasses import replace
+    from drillsmt.backends import worker
+    calls = []
+    real = worker.Pool.run
+
+    def run(self, items, width=None):
+        if items and items[0][0] == "satisfiable":
+            calls.append(len(items))
+        return real(self, items, width)
+    monkeypatch.setattr(worker.Pool, "run", run)
+    [batched] = check_file(str(ENCODINGS / name))
+    trips = list(calls)
+    calls.clear()
+    monkeypatch.setattr(sanity._Asker, "prefetch", lambda self, questions: None)
+    [alone] = check_file(str(ENCODINGS / name))
+    assert replace(batched.sanity, seconds=0) == replace(alone.sanity, seconds=0)
+    assert max(trips) == 2 and len(trips) < len(calls), (trips, calls)
