@@ -3,8 +3,10 @@
 ``solve(name, query, timeout)`` asks one solver (``z3``, ``cvc5``,
 ``yices``) or all available ones (``portfolio``) in this process. (The
 checker's worker processes do not use this in-process portfolio: there each
-solver gets workers of its own and ``combine`` joins their answers, so that
-killing one that overruns loses no other's answer.) The in-process
+solver gets workers of its own, so that killing one that overruns loses no
+other's answer; ``worker.Pool.race`` settles each query by the first
+answer that is ``definitive`` and stops the others, and with
+``--cross-check`` ``combine`` joins all their answers.) The in-process
 portfolio runs them side by side, one thread each (Z3 leaves Python's lock
 while it searches, Yices is a child process), and waits for each up to the
 time limit (plus ``_SLACK``), so that every disagreement among those that

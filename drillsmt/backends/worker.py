@@ -13,6 +13,15 @@ crash) loses only its current query, likewise "unknown". With
 ``memory_mb`` each worker's address space may grow by that much and no
 more (and Z3 is told the same bound).
 
+A worker parses a batch's Z3 formulas in a few calls of Z3's parser
+before its first item (``z3backend.prepare``) and says ``_READY``: the
+parse is not counted against the first query. Each worker leads a
+process group of its own, and a kill kills the group, so that a solver
+process it started (``yices-smt2``) dies with it. ``Pool.race`` is the
+first-answer portfolio: each solver on workers of its own, the first
+definitive answer settles a query, and the others are told to skip it
+(``_SKIP``) or are killed.
+
 This module must never produce an answer of its own: a result is what the
 solver said in the worker, or "unknown" with the reason it was stopped.
 """
