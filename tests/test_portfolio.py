@@ -178,3 +178,40 @@ def test_cross_check_needs_the_portfolio(capsys):
         cli.main(["check", MODEL1, "--cross-check"])
     assert e.value.code == 2 and "--cross-check needs --solver portfolio" in \
         capsys.readouterr().err
+
+
+def test_a_stuck_leader_is_relieved_and_goes_on_with_its_other_queries(three):
+    """Z3 stuck on one query (as a solver past its own limit): the others
+    join it after the head start and settle it; Z3's worker is replaced and
+    answers its remaining queries."""
+    real = solvers._SOLVE["z3"]
+
+    def stuck_on_y(q, timeout_s, memory_mb=0):
+        if "$y" in q.goal.smt:
+            time.sleep(1000)
+        return real(q, timeout_s)
+    three("z3", stuck_on_y)
+    three("cvc5", fake("valid", delay=0.05))
+    three("yices", fake("unknown", reason="incomplete"))
+    fine, stuck = query(["x >= 1"], "x^2 >= 1"), query([], "y^2 >= 0")
+    t0 = time.perf_counter()
+    out, pool = race([stuck, fine, fine], head=0.1)
+    assert [r.status for r in out] == ["valid"] * 3
+    assert out[0].solver == "portfolio: fake" and out[1].solver.startswith("portfolio: z3")
+    assert time.perf_counter() - t0 < 3 and pool.stops == 0
+
+
+def test_every_solver_stuck_is_unknown_timeout_within_the_bound(three):
+    def stuck(q, timeout_s, memory_mb=0):
+        time.sleep(1000)
+    for name in ("z3", "cvc5", "yices"):
+        three(name, stuck)
+    pool = worker.Pool(3)
+    try:
+        t0 = time.perf_counter()
+        [r] = pool.race([query(["x >= 1"], "x^2 >= 1")], solvers.available(), 0.3, 0.05)
+        wall = time.perf_counter() - t0
+    finally:
+        pool.close()
+    assert r.status == "unknown" and r.reason == "timeout", r
+    assert pool.stops == 3 and wall < 0.3 + worker.GRACE + 1.5, wall
