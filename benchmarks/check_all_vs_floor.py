@@ -16,8 +16,14 @@ z3 and sympy are in site-packages: the warm-up run of each checkout writes
 every run would compile drillsmt's sources, about 0.1-0.2 s that no
 installed copy pays). ``--no-bytecode`` times the sources as they are.
 
+``--paths P ...`` times ``check P ...`` instead of ``check all`` (for
+instance the models without a refuted entry: a refutation imports the
+dynamics, sympy, numpy and mpmath among them, about 0.5 s that a run of
+proofs alone does not pay), with ``check all``'s expectations (``--expect``)
+so that exit codes stay those of ``check all``.
+
 Usage:  python benchmarks/check_all_vs_floor.py [-n N] [--json FILE] [--against DIR] [--lean]
-        [--no-bytecode]
+        [--no-bytecode] [--paths P ...]
 """
 
 from __future__ import annotations
@@ -74,7 +80,13 @@ def main() -> int:
                     help="also time the checking without the CLI's imports (see LEAN)")
     ap.add_argument("--no-bytecode", action="store_true",
                     help="do not compile drillsmt to bytecode in the warm-up run")
+    ap.add_argument("--paths", nargs="+", metavar="P",
+                    help="time `check P ...` instead of `check all`")
     args = ap.parse_args()
+    if args.paths:
+        COMMANDS["check all"] = [sys.executable, "-m", "drillsmt", "check", "--expect",
+                                 *args.paths]
+    print("timing:", " ".join(COMMANDS["check all"][1:]), "against", " ".join(COMMANDS["floor"][1:]))
     commands = {k: (c, ROOT) for k, c in COMMANDS.items()}
     if args.lean:
         commands["lean check"] = (LEAN, ROOT)
