@@ -55,7 +55,8 @@ def check_all_json() -> dict:
     p = subprocess.run([sys.executable, "-m", "drillsmt", "check", "all", "--json"], cwd=ROOT,
                        env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True,
                        text=True, timeout=600)
-    assert p.returncode == 1, p.stderr[-2000:]      # 1: model 5's converse is refuted by design
+    # 0: `all` implies --expect, and model 5's converse is refuted as it states
+    assert p.returncode == 0, p.stderr[-2000:]
     return _strip_times(json.loads(p.stdout))
 
 
