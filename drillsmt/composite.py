@@ -121,8 +121,9 @@ class _Composite:
         ob = Obligation(id=f"C{self.count}", rule=rule, branch=branch,
                         hypotheses=tuple(hyps), goal=goal)
         r = z3backend.check_valid(tuple(hyps), goal, self.timeout)
-        self.results.append(ObligationResult(ob, r.status, r.seconds, r.reason, r.model,
-                                             solver=r.solver, approximate=r.approximate))
+        self.results.append(ObligationResult(obligation=ob, status=r.status, seconds=r.seconds,
+                                             reason=r.reason, model=r.model, solver=r.solver,
+                                             approximate=r.approximate))
         self._approximate = r.approximate
         if r.status == "unknown":
             self.unknown.append(f"{rule} on {branch}: {r.reason}")
@@ -139,8 +140,9 @@ class _Composite:
             # as the flow's right-hand side: never hand them one
             why = f"a differential symbol in {_show(modal_part)}"
             self.unsupported.append(why)
-            hit = self._subs[problem] = EntryResult(self.file, self.name, Verdict.UNSUPPORTED,
-                                                    0.0, f"unsupported: {why}")
+            hit = self._subs[problem] = EntryResult(file=self.file, entry=self.name,
+                                                    verdict=Verdict.UNSUPPORTED, seconds=0.0,
+                                                    message=f"unsupported: {why}")
         if hit is None:
             # fresh symbols (quantified variables) and x' are state of the sub-problem
             extra = free_symbols(problem) - self.model.constants
@@ -502,8 +504,10 @@ class _Composite:
             # the probes only looked for states and starts: not failures
             results = [replace(r, used=False) if r.obligation.rule in PROBES
                        and r.status != "valid" else r for r in results]
-        return EntryResult(self.file, self.name, verdict, time.perf_counter() - t0, message,
-                           tuple(results), cex, tuple(dict.fromkeys(self.notes)),
+        return EntryResult(file=self.file, entry=self.name, verdict=verdict,
+                           seconds=time.perf_counter() - t0, message=message,
+                           obligations=tuple(results), counterexample=cex,
+                           notes=tuple(dict.fromkeys(self.notes)),
                            timeout=self.timeout, seed=z3backend.SEED)
 
 
