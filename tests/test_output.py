@@ -21,7 +21,7 @@ REFUTED = ('ArchiveEntry "r"\nProgramVariables Real x; End.\n'
 PROVED = ('ArchiveEntry "p"\nProgramVariables Real x; End.\n'
           'Problem x >= 0 -> [x := x + 1;]x >= 0 End.\nEnd.\n')
 UNSUPPORTED = ('ArchiveEntry "d"\nProgramVariables Real x; End.\n'
-               'Problem <x := 1;>x = 1 End.\nEnd.\n')
+               'Problem [?([x := 1;]x = 1); x := 2;]x = 2 End.\nEnd.\n')   # a modality in a test
 
 
 def check(capsys, *args):
@@ -152,7 +152,7 @@ def test_junit_one_testcase_per_entry(capsys, files, tmp_path):
     x = Fraction(line.split("=")[1].split()[0])
     assert 0 <= x < Fraction(1, 3)
     [e] = list(cases[(str(files["d.kyx"]), "d")])
-    assert e.tag == "error" and e.get("type") == "unsupported" and "diamond" in e.text
+    assert e.tag == "error" and e.get("type") == "unsupported" and "modality inside a test" in e.text
     [e] = list(cases[(str(files["bad.kyx"]), str(files["bad.kyx"]))])
     assert e.tag == "error" and e.get("type") == "error" and ":1:" in e.get("message")
 
