@@ -21,7 +21,7 @@ REFUTED = ('ArchiveEntry "r"\nProgramVariables Real x; End.\n'
 PROVED = ('ArchiveEntry "p"\nProgramVariables Real x; End.\n'
           'Problem x >= 0 -> [x := x + 1;]x >= 0 End.\nEnd.\n')
 UNSUPPORTED = ('ArchiveEntry "d"\nProgramVariables Real x; End.\n'
-               'Problem <x := 1;>x = 1 End.\nEnd.\n')
+               'Problem [?([x := 1;]x = 1); x := 2;]x = 2 End.\nEnd.\n')   # a modality in a test
 
 
 def check(capsys, *args):
@@ -152,7 +152,7 @@ def test_junit_one_testcase_per_entry(capsys, files, tmp_path):
     x = Fraction(line.split("=")[1].split()[0])
     assert 0 <= x < Fraction(1, 3)
     [e] = list(cases[(str(files["d.kyx"]), "d")])
-    assert e.tag == "error" and e.get("type") == "unsupported" and "diamond" in e.text
+    assert e.tag == "error" and e.get("type") == "unsupported" and "modality inside a test" in e.text
     [e] = list(cases[(str(files["bad.kyx"]), str(files["bad.kyx"]))])
     assert e.tag == "error" and e.get("type") == "error" and ":1:" in e.get("message")
 
@@ -160,7 +160,8 @@ def test_junit_one_testcase_per_entry(capsys, files, tmp_path):
 def test_junit_escapes_what_xml_cannot_hold(tmp_path):
     from drillsmt import junit
     from drillsmt.verdict import EntryResult
-    r = EntryResult('a<&>"\x01.kyx', "e]]>\x1b", Verdict.UNPROVED, 0.5, "unproved: x < 0 & \x00")
+    r = EntryResult(file='a<&>"\x01.kyx', entry="e]]>\x1b", verdict=Verdict.UNPROVED, seconds=0.5,
+                    message="unproved: x < 0 & \x00")
     root = ET.fromstring(junit.junit_xml([r], 0.5).encode())
     [c] = root.iter("testcase")
     assert c.get("classname").startswith('a<&>"') and c.find("failure") is not None
