@@ -200,9 +200,10 @@ def test_solve_with_domain():
 
 def test_refuted_only_when_the_domain_holds_all_along():
     # Valid: from 0 the flow cannot jump over (1, 2). A candidate run that is
-    # inside the domain only at its end must not be called a counterexample.
+    # inside the domain only at its end must not be called a counterexample;
+    # the solve rule's whole-flow domain (\forall s in [0, t]) proves it.
     v = check("Real x;", "x = 0 -> [{x' = 1 & x <= 1 | x >= 2}]x <= 1")
-    assert v != "refuted" and v != "proved"
+    assert v == "proved"
 
 
 def test_refuted_counterexample_is_exact():
