@@ -87,6 +87,7 @@ def _model(text):
     return elaborate(a.entries[0], "<m>", text, a.shared_definitions)
 
 
+@pytest.mark.slow
 def test_closed_form_cases_split_on_the_rate():
     import sympy
     from drillsmt.dynamics.closedform import TIME, solve_cases
@@ -105,6 +106,7 @@ def test_closed_form_cases_split_on_the_rate():
     assert sympy.expand(zero.solution["x"] - (x + v * TIME + TIME ** 2 / 2)) == 0
 
 
+@pytest.mark.slow
 def test_a_divisor_not_affine_in_a_symbol_is_not_split():
     import sympy
     from drillsmt.dynamics.closedform import solve_cases
