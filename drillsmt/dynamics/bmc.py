@@ -181,7 +181,6 @@ class _Encoder:
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = 0
         self.first_loop = True
-        self.zero_pins: Dict[str, Fraction] = {}   # constant -> a case split's rational zero
 
     def fresh(self, base: str) -> str:
         self.count += 1
@@ -307,10 +306,6 @@ class _Encoder:
     def flow(self, a: ir.ODE, env, path):
         cases, open_ = _solution(a)
         self.splittable = self.splittable or len(cases) > 1
-        for case in cases:
-            for s_, v in case.zero:
-                if v.is_Rational:
-                    self.zero_pins.setdefault(s_, Fraction(int(v.p), int(v.q)))
         if not self.split:
             # the general case alone, as one formula with its divisions (the
             # caller requires every divisor non-zero)
@@ -517,7 +512,6 @@ class _Ctx:
         self.instants: Dict[tuple, set] = {}
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = False           # some flow has an exponential solution
-        self.zero_pins: Dict[str, Fraction] = {}    # a closed form's zero cases (c = 0)
         self.splittable = False     # some closed form has cases beside the general one
         self.possible: Dict[tuple, bool] = {}      # (constant, value) -> allowed by the assumptions
         self.queries = 0            # Z3 queries asked so far (the counted budget)
@@ -554,8 +548,6 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float, split: boo
             ctx.divisors.update(enc.divisors)
         ctx.splittable = ctx.splittable or enc.splittable
         ctx.exps = ctx.exps or enc.exps > 0
-        for k, v in enc.zero_pins.items():
-            ctx.zero_pins.setdefault(k, v)
         # runs that divide by zero are no runs: excluding them keeps the
         # solver from "finding" one through x/0 (z3backend's convention)
         hyps += [ir.Cmp("!=", d, ir.Number(Fraction(0)))
