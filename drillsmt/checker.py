@@ -215,7 +215,8 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
                            f"internal error (please report): {type(e).__name__}: {e}")
     session = z3backend.Session()
     ok, results, notes, _ = _solve_goals(goals, timeout, session, pool, deadline=options.deadline)
-    bounded = _once(lambda: _bounded(model, options.within_budget())) \
+    bounded = _once(lambda: _bounded(model, options.within_budget())
+                    if options.left() != 0 else (None, f"bmc: not run ({BUDGET})")) \
         if options.bmc_depth > 0 else None
     if not ok and options.synthesis and options.left() != 0 \
             and not (bounded and bounded()[0] is not None):
@@ -228,6 +229,12 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
             generator, results, notes = found
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
                       model.constants, options.within_budget(), bounded)
+    if decided.verdict in (Verdict.UNPROVED, Verdict.UNKNOWN) and options.left() == 0:
+        # --max-seconds cut a phase short (synthesis, BMC, search, replays):
+        # not decided, whatever the phases that ran said
+        decided = replace(decided, verdict=Verdict.UNKNOWN,
+                          message=f"unknown: {BUDGET} (spent before the entry was decided; "
+                                  f"so far {decided.message})")
     if options.sanity and decided.verdict == Verdict.PROVED and options.left() != 0:
         decided = replace(decided, sanity=_sanity(generator.sites, decided.obligations, timeout,
                                                   session, pool))

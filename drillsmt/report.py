@@ -202,6 +202,10 @@ def entry_line(r: EntryResult, report: Optional[str] = None) -> str:
         return head + "\n" + _indent(r.message)
     first = explain.failing(r)
     c = r.counterexample
+    if r.verdict == Verdict.UNKNOWN:      # what was not decided, not what failed before it
+        first = next((o for o in r.obligations if o.used and o.status == "unknown"), None)
+        if r.message.startswith("unknown: budget"):
+            first = None
     broken = f"a real run violates `{_trim(c.violated, 60)}`" \
         if c is not None and c.genuine and c.violated else ""
     if first is not None and (c is None or c.obligation == first.obligation.id):

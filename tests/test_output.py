@@ -200,3 +200,19 @@ def test_max_seconds_on_check_exits_3_with_reason_budget(capsys):
     with pytest.raises(SystemExit) as e:
         check(capsys, "all", "--max-seconds", "-1")
     assert e.value.code == 2
+
+
+@pytest.mark.slow
+def test_a_budget_spent_inside_an_entry_leaves_it_unknown_not_unproved():
+    # proved only by synthesis (about 13 s here): a budget of 2 s cuts it
+    # short, and what the first phase said (an invalid obligation) must
+    # not come out as "unproved", let alone "proved"
+    f = str(ENCODINGS / "flawed" / "3-invariant-without-stopping-condition.kyx")
+    o = opts.Options(synthesis=True, deadline=time.monotonic() + 2.0)
+    t0 = time.monotonic()
+    [r] = checker.check_file(f, options=o)
+    assert r.verdict == Verdict.UNKNOWN, r.message
+    assert r.message.startswith("unknown: budget"), r.message
+    assert time.monotonic() - t0 < 2.0 + 20        # the entry stopped near the deadline
+    from drillsmt import report
+    assert "unknown: budget" in report.entry_line(r)

@@ -210,8 +210,9 @@ def run(args) -> int:
 
 def _budget(r) -> bool:
     """Was ``r`` left undecided by ``--max-seconds``?"""
-    return r.verdict == r.verdict.UNKNOWN and r.message.endswith(
-        (f": {progress.BUDGET}", f"{progress.BUDGET} (not checked)"))
+    return r.verdict == r.verdict.UNKNOWN and (
+        r.message.endswith(f": {progress.BUDGET}")
+        or r.message.startswith(f"unknown: {progress.BUDGET} ("))
 
 
 def _entry(r, args, so_far) -> str:
