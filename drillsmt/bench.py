@@ -260,15 +260,18 @@ def run(args) -> int:
     t_start = time.perf_counter()
     pool = worker.Pool(1)
     rows = []
+    models = args.models or sorted(glob.glob(os.path.join(ENCODINGS, "*.kyx")))
+    sets = [(f, args.repeats, "model") for f in models]
+    if args.corpus:
+        sets += [(f, 1, "corpus") for f in sorted(glob.glob(os.path.join(args.corpus,
+                                                                         "*.kyx")))]
+    budget = getattr(args, "budget", None)      # --max-seconds (progress.Budget)
+    skipped = []
+    from .progress import Progress, shown
+    bar = Progress(len(sets), "bench", shown())
     try:
-        models = args.models or sorted(glob.glob(os.path.join(ENCODINGS, "*.kyx")))
-        sets = [(f, args.repeats, "model") for f in models]
-        if args.corpus:
-            sets += [(f, 1, "corpus") for f in sorted(glob.glob(os.path.join(args.corpus,
-                                                                             "*.kyx")))]
-        budget = getattr(args, "budget", None)      # --max-seconds (progress.Budget)
-        skipped = []
         for f, reps, kind in sets:
+            bar.step(0, os.path.basename(f))
             if budget is not None and budget.spent:
                 skipped.append(os.path.basename(f))
                 continue
@@ -276,13 +279,15 @@ def run(args) -> int:
             t0 = time.perf_counter()
             limit = budget.cap(args.timeout) if budget is not None else args.timeout
             times = time_queries(qs, names, reps, max(limit, 0.01), pool)
-            print(f"bench: {os.path.basename(f)}: {len(qs)} obligations x {len(names)} solvers "
-                  f"x {reps}: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+            bar.step()
+            bar.note(f"bench: {os.path.basename(f)}: {len(qs)} obligations x {len(names)} "
+                     f"solvers x {reps}: {time.perf_counter() - t0:.1f} s")
             for (entry, oid, rule, _), t in zip(qs, times):
                 rows.append({"file": os.path.basename(f), "kind": kind, "entry": entry,
                              "id": oid, "rule": rule, "times": t})
     finally:
         pool.close()
+        bar.close()
     spent = budget is not None and budget.spent
     board = scoreboard(args.corpus, 10.0, deadline=budget.deadline if budget else 0.0) \
         if args.corpus and not spent else None

@@ -76,6 +76,13 @@ class Progress:
         else:
             print(line, flush=True)
 
+    def note(self, line: str) -> None:
+        """A status line on stderr, above the bar."""
+        if self._bar is not None:
+            self._bar.write(line, file=sys.stderr)
+        else:
+            print(line, file=sys.stderr, flush=True)
+
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()

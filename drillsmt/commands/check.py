@@ -78,15 +78,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return c
 
 
-def options_of(args) -> opts.Options:
-    """The run's options from the parsed arguments (already validated)."""
+def options_of(args, budget: "progress.Budget | None" = None) -> opts.Options:
+    """The run's options from the parsed arguments (already validated);
+    ``budget``: the run's --max-seconds, started when the command started
+    (default: now)."""
     return opts.Options(timeout=args.timeout, search=args.search, bmc_depth=args.bmc,
                         explain=args.report is not None, solver=args.solver,
                         memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
                         report_dir=args.report, certificate=args.certificate,
-                        deadline=progress.Budget(args.max_seconds).deadline)
+                        deadline=(budget or progress.Budget(args.max_seconds)).deadline)
 
 
 def _usage(args):
@@ -109,6 +111,7 @@ def _usage(args):
 
 
 def run(args) -> int:
+    budget = progress.Budget(args.max_seconds)     # the whole command, imports included
     from .. import certificate, checker, report
     from ..backends import solvers
     from ..results import exit_code
@@ -137,7 +140,7 @@ def run(args) -> int:
         for n in solvers.NAMES:
             if solvers.missing(n):
                 print(f"drillsmt: portfolio without {n}: {solvers.missing(n)}", file=sys.stderr)
-    options = options_of(args)
+    options = options_of(args, budget)
     t0 = time.perf_counter()
     results = []
     files = common.paths(args.paths)

@@ -63,6 +63,7 @@ def run_file(path: str, timeout: float = opts.DEFAULT_TIMEOUT, out=None, as_json
     wall-clock budget) was spent before every mutant was decided."""
     out = sys.stdout if out is None else out
     err = sys.stderr if err is None else err
+    budget = progress.Budget(max_seconds)          # the whole run, imports included
     from .. import checker, mutate
     t0 = time.perf_counter()
     try:
@@ -71,7 +72,7 @@ def run_file(path: str, timeout: float = opts.DEFAULT_TIMEOUT, out=None, as_json
     except common.DrillsmtError as e:
         print(f"drillsmt mutate: {e}", file=err)
         return EXIT_ERROR
-    options = opts.Options(timeout=timeout, deadline=progress.Budget(max_seconds).deadline)
+    options = opts.Options(timeout=timeout, deadline=budget.deadline)
     with checker.SolverPool.of(options) as pool:
         return _run(path, text, ms, options, pool, out, as_json, err, t0)
 
