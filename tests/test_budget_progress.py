@@ -15,6 +15,8 @@ import termios
 import threading
 import time
 
+import pytest
+
 from conftest import ENCODINGS, ROOT
 from drillsmt import progress
 
@@ -144,3 +146,19 @@ def test_a_bar_on_a_terminal_stderr_and_clean_stdout():
     assert b"check" in bar and b"\r" in bar            # tqdm drew on the terminal
     assert b"\r" not in out and b"\x1b" not in out     # the piped stdout stays clean
     assert out.decode().splitlines()[-1].startswith("total: 2 entries: 2 proved")
+
+
+@pytest.mark.slow
+def test_a_fuzz_campaign_ends_at_the_deadline_and_counts_its_runs():
+    from drillsmt.commands.common import models
+    from drillsmt.dynamics import fuzz
+    [model] = models(MODEL1)
+    seen = []
+    t0 = time.monotonic()
+    r = fuzz.fuzz_campaign(model, 100_000, 0, 2, MODEL1, 4000, deadline=t0 + 1.0,
+                           on_example=lambda: seen.append(1))
+    wall = time.monotonic() - t0
+    assert r.violation is None and 0 < r.examples < 100_000
+    assert len(seen) >= r.examples            # the bar saw every run
+    assert r.phases != ("hypothesis", "batch")  # the batch phase was skipped
+    assert wall < 1.0 + 20, wall

@@ -7,9 +7,10 @@ reads the files, prints, writes JSON and reports.
 
 Exit codes: 0 no confirmed violation; 1 a confirmed violation; 2 usage
 error or unreadable input; 3 ``--max-seconds`` was spent before every entry
-was fuzzed (the bound is checked between entries: an entry's campaign, a
-few seconds, runs to its end; the entries left are listed as not fuzzed,
-reason: budget); 130 interrupted. On a terminal a bar shows the entries.
+was fuzzed (a campaign ends after the run going on at the deadline, and
+skips its batch phase; the entries cut short or not started are listed as
+unknown, reason: budget); 130 interrupted. On a terminal a bar shows each
+entry's Hypothesis examples.
 
 What it must never do: say a model is safe. "No violation in N runs" is
 what it reports; only ``check`` proves. A violation is called real only
@@ -51,6 +52,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         f"Hypothesis only)")
     progress.add_argument(p)
     return p
+
+
+def _short(name: str) -> str:
+    return name if len(name) <= 30 else name[:29] + "…"
 
 
 def result_json(r) -> dict:
@@ -140,9 +145,12 @@ def run(args) -> int:
         except ReportError as e:
             return common.error(e)
     results, rc, left_out = [], EXIT_NONE, []
-    bar = progress.Progress(None, "fuzz", progress.shown(args.json))
+    show = progress.shown(args.json)
+    bar = progress.Progress(None, "fuzz", False)
     try:
         for path, model in common.each_model(args.paths):
+            bar.close()          # one bar per entry: its Hypothesis examples
+            bar = progress.Progress(args.examples or None, _short(model.name), show)
             if budget.spent:         # --max-seconds: the entries left are not fuzzed
                 left_out.append({"file": path, "entry": model.name, "verdict": "unknown",
                                  "reason": progress.BUDGET})
@@ -150,16 +158,23 @@ def run(args) -> int:
                     bar.print(f"== {model.name}  [{path}]\n   not fuzzed: unknown "
                               f"(reason: {progress.BUDGET})")
                 continue
-            bar.status(model.name)
-            r = fz.fuzz_campaign(model, args.examples, args.seed, args.depth, path, args.batch)
-            bar.step()
+            r = fz.fuzz_campaign(model, args.examples, args.seed, args.depth, path, args.batch,
+                                 deadline=budget.deadline, on_example=bar.step)
+            if budget.spent and not (r.violation is not None and r.violation.confirmed):
+                # the campaign was cut short: no violation in the runs made
+                # says even less than usual
+                left_out.append({"file": path, "entry": model.name, "verdict": "unknown",
+                                 "reason": progress.BUDGET, "runs": r.examples})
             results.append(r)
             if r.violation is not None and r.violation.confirmed:
                 rc = EXIT_FOUND
                 if args.report is not None:
                     _report(model, r, args.report)
             if not args.json:
-                bar.print(result_text(r))
+                bar.print(result_text(r) + (f"\n   stopped: --max-seconds spent; unknown "
+                                            f"(reason: {progress.BUDGET})"
+                                            if left_out and left_out[-1]["entry"] == model.name
+                                            and left_out[-1]["file"] == path else ""))
     except common.DrillsmtError as e:
         return common.error(e)
     except KeyboardInterrupt:
@@ -173,8 +188,8 @@ def run(args) -> int:
         print(json.dumps(doc, sort_keys=True))
     if left_out:
         print(f"drillsmt fuzz: --max-seconds {args.max_seconds:g} spent: {len(left_out)} "
-              f"entr{'y' if len(left_out) == 1 else 'ies'} not fuzzed (reason: budget)",
-              file=sys.stderr)
+              f"entr{'y' if len(left_out) == 1 else 'ies'} not fuzzed or cut short "
+              f"(reason: budget)", file=sys.stderr)
         if rc == EXIT_NONE:
             rc = EXIT_UNDECIDED
     return rc

@@ -95,8 +95,9 @@ class _ShrinkBudget:
     last confirmed find and the last float-only one, the simplest so far:
     Hypothesis's shrinker only tries inputs simpler than its current best."""
 
-    def __init__(self, shrinks: int, seconds: float):
+    def __init__(self, shrinks: int, seconds: float, deadline: float = 0.0):
         self.shrinks, self.seconds = shrinks, seconds
+        self.deadline = deadline      # the command's --max-seconds (time.monotonic(); 0: none)
         self.failures = 0
         self.since: Optional[float] = None
         self.found: Optional["_Found"] = None
@@ -106,6 +107,8 @@ class _ShrinkBudget:
         """At the end of every run: raise ``_BudgetSpent`` once spent."""
         if self.since is not None and (self.failures > self.shrinks or
                                        time.perf_counter() - self.since > self.seconds):
+            raise _BudgetSpent()
+        if self.deadline and time.monotonic() > self.deadline:
             raise _BudgetSpent()
 
     def fail(self, e: Exception) -> Exception:
@@ -272,9 +275,13 @@ def _first_false(f: Optional[ir.Formula], trace: Trace, ends: List[int]) -> Opti
 
 
 def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED,
-               depth: int = DEFAULT_DEPTH, file: str = "", invariant: bool = True) -> FuzzResult:
+               depth: int = DEFAULT_DEPTH, file: str = "", invariant: bool = True,
+               deadline: float = 0.0, on_example=None) -> FuzzResult:
     """Search ``model``'s Problem for a run violating its postcondition (or
-    its annotated loop invariant) with ``examples`` Hypothesis examples."""
+    its annotated loop invariant) with ``examples`` Hypothesis examples.
+    ``deadline`` (time.monotonic(), 0: none): the campaign ends after the
+    run going on then, like a spent shrinking budget; ``on_example()`` is
+    called after every run (a progress bar)."""
     from . import replay as rp
     t0 = time.perf_counter()
     parts = problem_parts(model.problem)
@@ -290,7 +297,7 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
     stats = {"drawn": 0, "accepted": 0, "steps": 0, "artefacts": 0, "repaired": 0, "boundary": 0}
     found: List[_Found] = []
     artefacts: list = []
-    budget = _ShrinkBudget(HYPOTHESIS_SHRINKS, HYPOTHESIS_SHRINK_SECONDS)
+    budget = _ShrinkBudget(HYPOTHESIS_SHRINKS, HYPOTHESIS_SHRINK_SECONDS, deadline)
 
     def value_for(n):
         s = signs.get(n)
@@ -409,6 +416,8 @@ def fuzz_model(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED
             # after the run has drawn everything it draws (Hypothesis checks
             # that a run draws the same from the same choices), so that
             # ending the campaign here replaces its outcome consistently
+            if on_example is not None:
+                on_example()
             budget.check()
 
     try:
@@ -537,18 +546,23 @@ def _shrink(check, params, best):
 
 def fuzz_campaign(model, examples: int = DEFAULT_EXAMPLES, seed: int = DEFAULT_SEED,
                   depth: int = DEFAULT_DEPTH, file: str = "",
-                  lanes: int = DEFAULT_LANES) -> FuzzResult:
+                  lanes: int = DEFAULT_LANES, deadline: float = 0.0,
+                  on_example=None) -> FuzzResult:
     """The default budget of ``fuzz``: ``examples`` Hypothesis examples
     (shrunk finds, postcondition and loop invariant), then, when they find
     no confirmed violation of the postcondition, a batch of ``lanes``
     vectorised runs (``batch_campaign``; programs without a parametric
     closed form are not batched). Both phases only propose; each find is
-    confirmed rigorously. The result's counts add up both phases."""
+    confirmed rigorously. The result's counts add up both phases.
+    ``deadline``, ``on_example``: as ``fuzz_model`` (a spent deadline also
+    skips the batch phase)."""
     if examples <= 0:
         return batch_campaign(model, lanes, seed, depth, file)
-    r = fuzz_model(model, examples, seed, depth, file)
+    r = fuzz_model(model, examples, seed, depth, file, deadline=deadline,
+                   on_example=on_example)
     if lanes <= 0 or (r.violation is not None and r.violation.confirmed
-                      and r.violation.kind == "postcondition"):
+                      and r.violation.kind == "postcondition") \
+            or (deadline and time.monotonic() > deadline):
         return r
     b = batch_campaign(model, lanes, seed, depth, file)
     seconds = r.seconds + b.seconds
