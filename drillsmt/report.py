@@ -194,7 +194,8 @@ def entry_line(r: EntryResult, report: Optional[str] = None) -> str:
     error's message follows on indented lines (it may carry a caret)."""
     n = sum(1 for o in r.obligations if o.used)      # taken (alternatives tried: -v)
     what = f"{r.file}: {r.entry}" if r.entry else r.file
-    head = f"{str(r.verdict).upper():<11} {r.seconds:7.2f} s {n:5d} obligation{'s' if n != 1 else ' '}  {what}"
+    noun = "obligations" if n != 1 else "obligation "
+    head = f"{str(r.verdict).upper():<11} {r.seconds:7.2f} s {n:5d} {noun}  {what}"
     if r.verdict == Verdict.PROVED:
         vac = "  [VACUOUS: see sanity with -v]" if r.sanity is not None and r.sanity.vacuous else ""
         return head + vac

@@ -18,8 +18,8 @@ Exit codes: 0 every entry proved; 1 some entry refuted or unproved; 2 usage
 error, a file that could not be read, a report folder, certificate or
 JUnit file that cannot be written, or ``--solver S`` with S not installed
 (``portfolio`` goes on without it); 3 otherwise (unknown or unsupported,
-none refuted; a spent ``--max-seconds`` among them); 130 interrupted (the entries decided before are still
-printed).
+none refuted; a spent ``--max-seconds`` among them); 130 interrupted (the
+entries decided before are still printed).
 
 What it must never do: decide a verdict. The checker decides; this module
 builds the run's ``Options``, prints and writes what the checker returned.
