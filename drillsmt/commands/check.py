@@ -14,7 +14,14 @@ verdict). ``--certificate FILE`` writes the obligations of every proved
 entry as one SMT-LIB script for any solver to re-check
 (``drillsmt.certificate``).
 
-Exit codes: 0 every entry proved; 1 some entry refuted or unproved; 2 usage
+``--expect`` (implied by ``all``) judges each entry by the verdict its
+Description states (``Expected: refuted.`` or ``Expected: unproved.``, the
+convention of encodings/flawed; otherwise ``proved``): an entry that gets
+its stated verdict counts as passing for the exit code, one that gets a
+better or worse one as failing. The verdicts printed and written stay the
+checker's own.
+
+Exit codes: 0 every entry proved (with ``--expect``: got its stated verdict); 1 some entry refuted or unproved; 2 usage
 error, a file that could not be read, a report folder, certificate or
 JUnit file that cannot be written, or ``--solver S`` with S not installed
 (``portfolio`` goes on without it); 3 otherwise (unknown or unsupported,
@@ -29,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 
@@ -51,6 +59,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="print only the summary line")
     c.add_argument("--junit", metavar="FILE",
                    help="also write the verdicts as JUnit XML (one testcase per entry) for CI")
+    c.add_argument("--expect", action="store_true",
+                   help="judge each entry by the verdict its Description states "
+                        "('Expected: refuted.'); implied by 'all'")
     progress.add_argument(c)
     c.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
                    help="solve obligations in N worker processes (default 1; 0: one per core)")
@@ -141,6 +152,7 @@ def run(args) -> int:
             if solvers.missing(n):
                 print(f"drillsmt: portfolio without {n}: {solvers.missing(n)}", file=sys.stderr)
     options = options_of(args, budget)
+    args.expect = args.expect or "all" in args.paths
     t0 = time.perf_counter()
     results = []
     files = common.paths(args.paths)
@@ -153,8 +165,12 @@ def run(args) -> int:
                 results += file_results
                 bar.step()
                 if not args.json and not args.quiet:
+                    stated = _stated(path) if args.expect else {}
                     for k in range(len(results) - len(file_results), len(results)):
-                        bar.print(_entry(results[k], args, results[:k + 1]))
+                        line = _entry(results[k], args, results[:k + 1])
+                        if stated.get(results[k].entry) == results[k].verdict:
+                            line += f"  [{results[k].verdict} as its Description states]"
+                        bar.print(line)
     except KeyboardInterrupt:
         # what was decided before the interrupt, then the documented code
         if args.json:
@@ -208,7 +224,46 @@ def run(args) -> int:
             pages = sum(1 for w in written if w.endswith(".md")) - 1
             print(f"report: {os.path.join(args.report, 'index.md')} "
                   f"({pages} entry report{'s' if pages != 1 else ''})")
-    return exit_code(r.verdict for r in results)
+    if not args.expect:
+        return exit_code(r.verdict for r in results)
+    return exit_code(_judged(r, _stated(r.file)) for r in results)
+
+
+_EXPECTED = re.compile(r"\bExpected:\s*(proved|refuted|unproved)\.", re.I)
+
+
+def _stated(path: str) -> dict:
+    """Entry name -> the verdict its Description states, for the entries of
+    ``path`` that state one (``Expected: refuted.``); {} for a file that
+    cannot be read (its entries were reported as errors already)."""
+    from ..frontend.parser import parse_archive
+    from ..checker import read_text
+    from ..verdict import Verdict
+    try:
+        archive = parse_archive(read_text(path), path, recover=True)
+    except Exception:        # noqa: BLE001 - only the expectation is lost
+        return {}
+    out = {}
+    for e in archive.entries:
+        m = _EXPECTED.search(getattr(e, "description", "") or "")
+        if m:
+            out[e.name] = Verdict[m.group(1).upper()]
+    return out
+
+
+def _judged(r, stated: dict):
+    """The verdict that counts for the exit code under ``--expect``: the
+    stated one met counts as proved, a stated refutation or failure that
+    did not happen as unproved (a model believed unsafe that is not refuted
+    is news), entries stating nothing as they are."""
+    want = stated.get(r.entry)
+    if want is None or want == r.verdict.PROVED:
+        return r.verdict
+    if r.verdict == want:
+        return r.verdict.PROVED
+    if r.verdict in (r.verdict.ERROR, r.verdict.UNKNOWN, r.verdict.UNSUPPORTED):
+        return r.verdict
+    return r.verdict.UNPROVED
 
 
 def _budget(r) -> bool:
