@@ -160,7 +160,8 @@ def test_junit_one_testcase_per_entry(capsys, files, tmp_path):
 def test_junit_escapes_what_xml_cannot_hold(tmp_path):
     from drillsmt import junit
     from drillsmt.verdict import EntryResult
-    r = EntryResult('a<&>"\x01.kyx', "e]]>\x1b", Verdict.UNPROVED, 0.5, "unproved: x < 0 & \x00")
+    r = EntryResult(file='a<&>"\x01.kyx', entry="e]]>\x1b", verdict=Verdict.UNPROVED, seconds=0.5,
+                    message="unproved: x < 0 & \x00")
     root = ET.fromstring(junit.junit_xml([r], 0.5).encode())
     [c] = root.iter("testcase")
     assert c.get("classname").startswith('a<&>"') and c.find("failure") is not None
