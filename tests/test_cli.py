@@ -76,7 +76,7 @@ def test_unproved_exit_code(tmp_path):
 
 def test_unsupported_exit_code(tmp_path):
     f = write(tmp_path, "d.kyx", 'ArchiveEntry "d"\nProgramVariables Real x; End.\n'
-              'Problem <x := 1;>x = 1 End.\nEnd.\n')
+              'Problem x = 0 -> [{x := x + 1;}*]<{x := x + 1;}*>x >= 3 End.\nEnd.\n')
     code, out, _ = run("check", f)
     assert code == 3 and "UNSUPPORTED" in out and "diamond" in out
 
