@@ -20,8 +20,9 @@ REFUTED = ('ArchiveEntry "r"\nProgramVariables Real x; End.\n'
            'Problem x >= 0 -> [x := x - 1/3;]x >= 0 End.\nEnd.\n')
 PROVED = ('ArchiveEntry "p"\nProgramVariables Real x; End.\n'
           'Problem x >= 0 -> [x := x + 1;]x >= 0 End.\nEnd.\n')
+# a diamond around a loop (tests/test_cli.py's unsupported case)
 UNSUPPORTED = ('ArchiveEntry "d"\nProgramVariables Real x; End.\n'
-               'Problem <x := 1;>x = 1 End.\nEnd.\n')
+               'Problem x = 0 -> [{x := x + 1;}*]<{x := x + 1;}*>x >= 3 End.\nEnd.\n')
 
 
 def check(capsys, *args):
