@@ -32,7 +32,9 @@ def test_json_document_shape():
     code, out, _ = run("check", "all", "--json")
     assert code == 0                  # model 5's converse is refuted, as its Description states
     doc = json.loads(out)
-    assert len(doc["results"]) == 7
+    from drillsmt.frontend.parser import count_entries
+    assert len(doc["results"]) == sum(count_entries(f.read_text())[1]
+                                      for f in (ROOT / "encodings").glob("*.kyx"))
     for r in doc["results"]:
         assert set(r) >= {"file", "entry", "verdict", "seconds", "message", "obligations",
                           "counterexample"}
