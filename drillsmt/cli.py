@@ -81,6 +81,11 @@ def main(argv=None) -> int:
             # themselves; for the others: the message and the code, no traceback
             from .commands.common import interrupted
             return interrupted()
+        except BrokenPipeError:
+            # output piped into head & co. that closed early, wherever a
+            # command was printing: stop quietly, as the commands do
+            from .commands.common import broken_pipe
+            return broken_pipe(0)
 
 
 if __name__ == "__main__":

@@ -123,3 +123,13 @@ def test_usage_errors_exit_2():
     assert run("check")[0] == 2
     assert run("check", "all", "--timeout", "0")[0] == 2
     assert run("frobnicate")[0] == 2
+
+
+def test_a_closed_pipe_after_the_entries_is_quiet():
+    # the summary line is printed after the entries: a reader that is gone
+    # by then must not see a traceback (racy without the fix: three tries)
+    for _ in range(3):
+        p = subprocess.run(f"{sys.executable} -m drillsmt check encodings/1-basic-motion.kyx "
+                           "-q | true", shell=True, cwd=ROOT,
+                           capture_output=True, text=True, timeout=300)
+        assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
