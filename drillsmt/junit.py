@@ -21,7 +21,7 @@ import re
 import socket
 import time
 import xml.etree.ElementTree as ET
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence
 
 from .verdict import EntryResult, Verdict
 
@@ -57,11 +57,20 @@ def _state_text(r: EntryResult) -> str:
     return "\n".join(lines)
 
 
-def _case(r: EntryResult) -> ET.Element:
+def _case(r: EntryResult, judged: Verdict) -> ET.Element:
     case = ET.Element("testcase", {"classname": _clean(r.file), "name": _clean(r.entry or r.file),
                                    "time": f"{r.seconds:.3f}"})
     verdict = str(r.verdict)
-    if r.verdict in FAILURE:
+    if judged != r.verdict:          # check --expect: the Description states a verdict
+        if judged == Verdict.PROVED:     # ... and it was met: a passing case that says so
+            out = ET.SubElement(case, "system-out")
+            out.text = _clean(f"{verdict}, as its Description states\n{r.message}")
+        else:                            # ... and it was not
+            el = ET.SubElement(case, "failure", {
+                "message": _clean(f"{verdict}, not the verdict its Description states"),
+                "type": verdict})
+            el.text = _clean(r.message)
+    elif r.verdict in FAILURE:
         el = ET.SubElement(case, "failure", {"message": _clean(r.message), "type": verdict})
         el.text = _clean("\n".join(x for x in (r.message, _state_text(r)) if x))
     elif r.verdict in ERROR:
@@ -72,18 +81,24 @@ def _case(r: EntryResult) -> ET.Element:
     return case
 
 
-def junit_xml(results: Sequence[EntryResult], seconds: float, name: str = "drillsmt") -> str:
-    """The JUnit XML document of ``results`` (a run of ``seconds``)."""
+def junit_xml(results: Sequence[EntryResult], seconds: float, name: str = "drillsmt",
+              judged: Optional[Sequence[Verdict]] = None) -> str:
+    """The JUnit XML document of ``results`` (a run of ``seconds``).
+    ``judged`` (``check --expect``): per result the verdict that counts, so
+    that an entry refuted as its Description states is a passing case."""
+    judged = list(judged) if judged is not None else [r.verdict for r in results]
     by_file: Dict[str, List[EntryResult]] = {}
-    for r in results:
+    counted: Dict[int, Verdict] = {}
+    for r, j in zip(results, judged):
         by_file.setdefault(r.file, []).append(r)
+        counted[id(r)] = j
     stamp = time.strftime("%Y-%m-%dT%H:%M:%S")
     host = socket.gethostname() or "localhost"
 
     def counts(rs):
         return {"tests": str(len(rs)),
-                "failures": str(sum(r.verdict in FAILURE for r in rs)),
-                "errors": str(sum(r.verdict in ERROR for r in rs)),
+                "failures": str(sum(counted[id(r)] in FAILURE for r in rs)),
+                "errors": str(sum(counted[id(r)] in ERROR for r in rs)),
                 "skipped": "0"}
     root = ET.Element("testsuites", {"name": name, **counts(results), "time": f"{seconds:.3f}"})
     for i, (file, rs) in enumerate(by_file.items()):
@@ -92,7 +107,7 @@ def junit_xml(results: Sequence[EntryResult], seconds: float, name: str = "drill
             "time": f"{sum(r.seconds for r in rs):.3f}", "timestamp": stamp,
             "hostname": _clean(host)})
         for r in rs:
-            suite.append(_case(r))
+            suite.append(_case(r, counted[id(r)]))
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") \
         + "\n"
@@ -110,9 +125,10 @@ def prepare(path: str) -> None:
         raise JUnitError(f"--junit {path}: the folder {folder} is not writable")
 
 
-def write_junit(results: Sequence[EntryResult], seconds: float, path: str) -> None:
+def write_junit(results: Sequence[EntryResult], seconds: float, path: str,
+                judged: Optional[Sequence[Verdict]] = None) -> None:
     from .report import ReportError, atomic_write
     try:
-        atomic_write(path, junit_xml(results, seconds).encode("utf-8"))
+        atomic_write(path, junit_xml(results, seconds, judged=judged).encode("utf-8"))
     except (OSError, ReportError) as e:
         raise JUnitError(f"cannot write {path}: {getattr(e, 'strerror', None) or e}") from None

@@ -51,3 +51,20 @@ def test_exit_code_with_and_without_expect():
     assert plain.returncode == 1, plain.stdout + plain.stderr
     assert judged.returncode == 0, judged.stdout + judged.stderr
     assert "REFUTED" in judged.stdout and "as its Description states" in judged.stdout
+
+
+def test_junit_follows_expect(tmp_path):
+    import xml.etree.ElementTree as ET
+    for flag, failures in (("--expect", 0), (None, 1)):
+        xml = tmp_path / f"j{failures}.xml"
+        args = [sys.executable, "-m", "drillsmt", "check", str(FLAWED), "--no-synthesis",
+                "--bmc", "0", "--junit", str(xml)] + ([flag] if flag else [])
+        subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=300)
+        root = ET.parse(xml).getroot()
+        assert int(root.get("failures")) == failures and int(root.get("errors")) == 0
+        [case] = root.iter("testcase")
+        if failures:
+            assert case.find("failure").get("type") == "refuted"
+        else:
+            assert case.find("failure") is None
+            assert "as its Description states" in case.find("system-out").text

@@ -159,6 +159,12 @@ def run(args) -> int:
                 print(f"drillsmt: portfolio without {n}: {solvers.missing(n)}", file=sys.stderr)
     options = options_of(args, budget)
     args.expect = args.expect or "all" in args.paths
+    stated_of: dict = {}         # file -> its stated verdicts, read once
+
+    def stated(path):
+        if path not in stated_of:
+            stated_of[path] = _stated(path)
+        return stated_of[path]
     t0 = time.perf_counter()
     results = []
     files = common.paths(args.paths)
@@ -171,10 +177,10 @@ def run(args) -> int:
                 results += file_results
                 bar.step()
                 if not args.json and not args.quiet:
-                    stated = _stated(path) if args.expect else {}
+                    says = stated(path) if args.expect else {}
                     for k in range(len(results) - len(file_results), len(results)):
                         line = _entry(results[k], args, results[:k + 1])
-                        if stated.get(results[k].entry) == results[k].verdict:
+                        if says.get(results[k].entry) == results[k].verdict:
                             line += f"  [{results[k].verdict} as its Description states]"
                         bar.print(line)
     except KeyboardInterrupt:
@@ -211,7 +217,9 @@ def run(args) -> int:
     if args.junit is not None:
         from .. import junit
         try:
-            junit.write_junit(results, wall, args.junit)
+            junit.write_junit(results, wall, args.junit,
+                              [_judged(r, stated(r.file)) for r in results]
+                              if args.expect else None)
         except junit.JUnitError as e:
             return common.error(e)
     undecided = sum(1 for r in results if _budget(r))
@@ -232,7 +240,7 @@ def run(args) -> int:
                   f"({pages} entry report{'s' if pages != 1 else ''})")
     if not args.expect:
         return exit_code(r.verdict for r in results)
-    return exit_code(_judged(r, _stated(r.file)) for r in results)
+    return exit_code(_judged(r, stated(r.file)) for r in results)
 
 
 _EXPECTED = re.compile(r"\bExpected:\s*(proved|refuted|unproved)\.", re.I)
