@@ -163,8 +163,10 @@ def test_c_a_declared_constant_e_is_the_archives_own():
 
 
 # ------------------------------------------------------------------ D
-def test_d_unsupported_names_the_modality():
+def test_d_quantified_modalities_are_never_refuted():
+    # both are valid (loop until x >= y; d = max(x, 1) bounds x*e^-t): since
+    # the modal decomposition they are decided or left undecided, never refuted
     v, msg = verdict("\\forall y \\exists m <{x := x + 1;}*> x >= y", pvars="Real x; Real y;")
-    assert v == "unsupported" and "diamond modality <" in msg and "\\exists m" in msg, msg
+    assert v in ("proved", "unproved", "unsupported"), msg
     v, msg = verdict("\\exists d (d > 0 & [{x' = -x}] x <= d)")
-    assert v == "unsupported" and "box modality [" in msg and "\\exists d" in msg, msg
+    assert v in ("proved", "unproved", "unsupported"), msg

@@ -306,7 +306,15 @@ def test_every_decision_of_a_simulate_run_is_accepted(path, tmp_path):
                          sorted((ENCODINGS / "flawed").glob("*.kyx")), ids=lambda p: p.stem)
 def test_the_c_compiles_with_strict_warnings(path, tmp_path):
     name = "m_" + path.stem.replace("-", "_")
-    for f, text in monitor.generate(_model(path), "c", name, str(path)).items():
+    try:
+        files = monitor.generate(_model(path), "c", name, str(path))
+    except monitor.MonitorError as e:
+        # a reachability model (a diamond) has no controller monitor: said so
+        assert "not of the form assumptions -> [program] post" in str(e)
+        problem = path.read_text().split("\nProblem", 1)[1].split("\nEnd.", 1)[0]
+        assert "<{" in problem, (path, e)
+        return
+    for f, text in files.items():
         (tmp_path / f).write_text(text)
     p = subprocess.run([GCC, *CFLAGS, "-pedantic", "-c", str(tmp_path / f"{name}.c"),
                         "-o", str(tmp_path / f"{name}.o")], capture_output=True, text=True)

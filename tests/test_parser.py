@@ -339,6 +339,9 @@ def test_number_followed_by_letters():
     assert (e.line, e.col) == (3, 15) and "no exponent notation" in e.hint
     e = _err(_entry("2x > 0"))
     assert (e.line, e.col) == (3, 10) and "write 2*x" in e.hint
+    # a non-ASCII letter after a number (str.isalpha) is the same error, not a crash
+    e = _err(_entry("2\u0640 > 0"))
+    assert (e.line, e.col) == (3, 10) and "after the number 2" in str(e)
 
 
 def test_bool_parameters_are_named_as_unsupported():

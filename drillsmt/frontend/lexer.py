@@ -114,7 +114,8 @@ class Lexer:
             if kind == "number" and m.end() < n and (text[m.end()].isalpha()
                                                      or text[m.end()] == "_"):
                 # "2x" or "1e5": .kyx has neither juxtaposition nor exponents
-                word = re.match(r"[A-Za-z_][A-Za-z0-9_]*", text[m.end():]).group()
+                # \w, not [A-Za-z_]: str.isalpha is true of non-ASCII letters too
+                word = re.match(r"\w+", text[m.end():]).group()
                 hint = (f"numbers have no exponent notation in .kyx: write {m.group()}*10^"
                         f"{word[1:]}" if re.fullmatch(r"[eE]\d+", word) else
                         f"write {m.group()}*{word} for a product")
