@@ -312,7 +312,7 @@ def test_the_c_compiles_with_strict_warnings(path, tmp_path):
         # a reachability model (a diamond) has no controller monitor: said so
         assert "not of the form assumptions -> [program] post" in str(e)
         problem = path.read_text().split("\nProblem", 1)[1].split("\nEnd.", 1)[0]
-        assert "<{" in problem, (path, e)
+        assert "->\n  <" in problem or "<{" in problem, (path, e)
         return
     for f, text in files.items():
         (tmp_path / f).write_text(text)
