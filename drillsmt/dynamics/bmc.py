@@ -72,7 +72,7 @@ from ..frontend.walk import conj, free_symbols, nodes, substitute
 from ..results import BmcStatus
 from . import arith, execute
 from .arith import NotSimulable, fformula
-from .closedform import TIME, inputs_of, solve_triangular
+from .closedform import TIME, inputs_of, solve_cases
 from .execute import FlowStep as Step, alternatives, problem_parts
 from .flows import closed_form
 from .simulate import Given, Simulator
@@ -125,12 +125,15 @@ _SOLVED: Dict[int, tuple] = caches.table("bmc: solved ODEs")
 
 
 def _solution(ode: ir.ODE):
-    """x(t) for each evolving x with the inputs symbolic (sympy), cached."""
+    """The cases of x(t) for each evolving x with the inputs symbolic
+    (``closedform.solve_cases``: the general solution where its divisors
+    are non-zero, and a solution for each divisor's zero), and whether
+    they cover every input value; cached."""
     hit = _SOLVED.get(id(ode))
     if hit is None or hit[0] is not ode:
         try:
             fieldf = {x: sympy.sympify(arith.to_sympy(rhs)) for x, rhs in ode.eqs}
-            sol = solve_triangular(fieldf, [x for x, _ in ode.eqs], True)
+            sol = solve_cases(fieldf, [x for x, _ in ode.eqs])
         except (NotSimulable, ZeroDivisionError, sympy.SympifyError, TypeError, ValueError):
             sol = None
         hit = _SOLVED[id(ode)] = (ode, sol)
@@ -176,6 +179,7 @@ class _Encoder:
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = 0
         self.first_loop = True
+        self.zero_pins: Dict[str, Fraction] = {}   # constant -> a case split's rational zero
 
     def fresh(self, base: str) -> str:
         self.count += 1
@@ -185,7 +189,10 @@ class _Encoder:
         return substitute(t, env)
 
     # sympy closed form -> IR, exponentials replaced by bounded variables
-    def sym(self, e, env, at: ir.Term, cache):
+    def sym(self, e, env, at: ir.Term, cache, local=None):
+        """``local``: where a case's own constraints go; a divisor then
+        becomes a fresh inverse ``i`` with ``d^n * i = 1`` there (so that
+        the case holds only where d != 0, and no x/0 enters the query)."""
         if e.is_Rational:
             return ir.Number(Fraction(int(e.p), int(e.q)))
         if e.is_Symbol:
@@ -195,24 +202,29 @@ class _Encoder:
         if e.is_Add:
             out = None
             for a in e.args:
-                x = self.sym(a, env, at, cache)
+                x = self.sym(a, env, at, cache, local)
                 out = x if out is None else ir.BinOp("+", out, x)
             return out
         if e.is_Mul:
             out = None
             for a in e.args:
-                x = self.sym(a, env, at, cache)
+                x = self.sym(a, env, at, cache, local)
                 out = x if out is None else ir.BinOp("*", out, x)
             return out
         if e.is_Pow and e.args[1].is_Integer:
-            base, n = self.sym(e.args[0], env, at, cache), int(e.args[1])
+            base, n = self.sym(e.args[0], env, at, cache, local), int(e.args[1])
             if n >= 0:
                 return ir.BinOp("^", base, ir.Number(Fraction(n)))
+            if local is not None:
+                inv = ir.Var(self.fresh("inv"))
+                local.append(ir.Cmp("=", ir.BinOp("*", ir.BinOp("^", base, ir.Number(
+                    Fraction(-n))), inv), ir.Number(Fraction(1))))
+                return inv
             self.divisors[printer.term(base)] = base
             return ir.BinOp("/", ir.Number(Fraction(1)),
                             ir.BinOp("^", base, ir.Number(Fraction(-n))))
         if isinstance(e, sympy.exp):
-            z = self.sym(e.args[0], env, at, cache)
+            z = self.sym(e.args[0], env, at, cache, local)
             key = printer.term(z)
             if key not in cache:
                 ev = ir.Var(self.fresh("exp"))
@@ -292,34 +304,58 @@ class _Encoder:
         raise Unsupported(f"bmc: cannot unroll {type(a).__name__}")
 
     def flow(self, a: ir.ODE, env, path):
-        sol = _solution(a)
+        cases, covered = _solution(a)
         key = path
         dur = ir.Var(self.fresh("dur"))
         dom = a.domain if a.domain is not None else ir.TrueF()
+        zero = ir.Number(Fraction(0))
 
-        def state_at(at):
+        def state_at(sol, at, local):
             cache = {}
-            return {x: self.sym(sol[x], env, at, cache) for x, _ in a.eqs}
+            return {x: self.sym(sol[x], env, at, cache, local) for x, _ in a.eqs}
 
         def dom_at(st):
             e2 = dict(env)
             e2.update(st)
             return self.term(dom, e2)
 
-        end = state_at(dur)
-        parts = [ir.Cmp(">=", dur, ir.Number(Fraction(0))), self.term(dom, env)]
+        parts = [ir.Cmp(">=", dur, zero), self.term(dom, env)]
         new = dict(env)
-        for x, v in end.items():
-            xv = ir.Var(self.fresh(x))
-            parts.append(ir.Cmp("=", xv, v))
-            new[x] = xv
+        for x, _ in a.eqs:
+            new[x] = ir.Var(self.fresh(x))
         parts.append(self.term(dom, new))
-        for kind, s in sorted(self.instants.get(key, ())):
-            if kind == "abs":
-                parts.append(ir.Imply(ir.Cmp(">=", dur, ir.Number(s)),
-                                      dom_at(state_at(ir.Number(s)))))
-            else:
-                parts.append(dom_at(state_at(ir.BinOp("*", ir.Number(s), dur))))
+        # one disjunct per case of the closed form (c = 0 and c != 0 for
+        # x' = c*x + b): each with its own exact solution and conditions
+        alts = []
+        for case in cases:
+            for s_, v in case.zero:
+                if v.is_Rational:
+                    self.zero_pins.setdefault(s_, Fraction(int(v.p), int(v.q)))
+            local: List[ir.Formula] = []
+            conds = [ir.Cmp("=", env.get(s_, ir.Var(s_)), self.sym(v, env, zero, {}, local))
+                     for s_, v in case.zero]
+            conds += [ir.Cmp("!=", self.sym(d, env, zero, {}, local), zero)
+                      for d in case.nonzero]
+            end = state_at(case.solution, dur, local)
+            eqs = [ir.Cmp("=", new[x], v) for x, v in end.items()]
+            inst = []
+            for kind, s in sorted(self.instants.get(key, ())):
+                if kind == "abs":
+                    inst.append(ir.Imply(ir.Cmp(">=", dur, ir.Number(s)),
+                                         dom_at(state_at(case.solution, ir.Number(s), local))))
+                else:
+                    inst.append(dom_at(state_at(case.solution,
+                                                ir.BinOp("*", ir.Number(s), dur), local)))
+            alts.append(conj(conds + local + eqs + inst))
+        if not covered:
+            # runs where an unsplit divisor is zero are outside the encoding
+            for d in cases[0].nonzero:
+                t = self.sym(d, env, zero, {}, [])
+                self.divisors.setdefault(printer.term(t), t)
+        disj = alts[0]
+        for f in alts[1:]:
+            disj = ir.Or(disj, f)
+        parts.append(disj)
         return conj(parts), new, ("ode", key, dur.name, a)
 
 
@@ -474,6 +510,13 @@ class _Ctx:
         self.instants: Dict[tuple, set] = {}
         self.divisors: Dict[str, ir.Term] = {}
         self.exps = False           # some flow has an exponential solution
+        self.zero_pins: Dict[str, Fraction] = {}    # a closed form's zero cases (c = 0)
+        self.queries = 0            # Z3 queries asked so far (the counted budget)
+        self.budget = 0             # at most this many (0: no limit)
+
+    @property
+    def spent(self) -> bool:
+        return bool(self.budget) and self.queries >= self.budget
 
 
 def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
@@ -487,6 +530,8 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
     while True:
         if deadline and time.perf_counter() > deadline:
             return "inconclusive", rounds, "time cap reached", None
+        if ctx.spent:
+            return "inconclusive", rounds, f"query budget ({ctx.budget} Z3 queries) spent", None
         rounds += 1
         enc = _Encoder(j, ctx.depth, ctx.instants, TAYLOR_M[level])
         env0 = {x: ir.Var(x) for x in ctx.names}
@@ -498,11 +543,14 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
         hyps += [ir.Cmp("=", ir.Var(k), ir.Number(v)) for k, v in sorted(fixes.items())]
         ctx.divisors.update(enc.divisors)
         ctx.exps = ctx.exps or enc.exps > 0
+        for k, v in enc.zero_pins.items():
+            ctx.zero_pins.setdefault(k, v)
         # runs that divide by zero are no runs: excluding them keeps the
         # solver from "finding" one through x/0 (z3backend's convention)
         hyps += [ir.Cmp("!=", d, ir.Number(Fraction(0)))
                  for _, d in sorted(_divisors_of(hyps).items())]
         left = timeout if not deadline else max(0.5, min(timeout, deadline - time.perf_counter()))
+        ctx.queries += 1
         res = z3backend.check_valid(tuple(hyps), ir.FalseF(), left)
         if res.status == "valid" and fixes:
             # unsat only with the rationalised values: that settles nothing
@@ -570,12 +618,17 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float):
 
 def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         timeout: float = QUERY_TIMEOUT, seconds: float = 0.0, min_depth: int = 0,
-        pin: bool = True, on_depth=None) -> BmcResult:
+        pin: bool = True, queries: int = 0, on_depth=None) -> BmcResult:
     """Search for a run of depth ``min_depth`` .. ``depth`` that violates the
-    postcondition (``reach`` None) or ends in ``reach``. ``seconds``: an
-    overall cap (0: none); ``timeout``: per query over symbolic constants;
-    ``pin``: where that query is not decided, try ``pin_schedule``;
-    ``on_depth(row)``: called with each depth's row as it completes."""
+    postcondition (``reach`` None) or ends in ``reach``: iterative
+    deepening, each depth asked in turn while the budget lasts.
+    ``queries``: the counted budget, Z3 queries in all (refinements and
+    pinned retries included; 0: none), so that how deep a run gets does not
+    depend on the machine's speed where the queries are decided quickly;
+    ``seconds``: an overall cap (0: none), only a safety net; ``timeout``:
+    per query over symbolic constants; ``pin``: where that query is not
+    decided, try ``pin_schedule``; ``on_depth(row)``: called with each
+    depth's row as it completes."""
     t0 = time.perf_counter()
     deadline = t0 + seconds if seconds else 0.0
     parts = problem_parts(model.problem)
@@ -590,6 +643,7 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
                    | free_symbols(assumptions) | free_symbols(post)
                    | (free_symbols(reach) if reach is not None else set()))
     ctx = _Ctx(model, program, assumptions, post, reach, depth, names, timeout)
+    ctx.budget = max(0, queries)
     if not any(isinstance(n, ir.Loop) for n in nodes(program)):
         depth = min_depth = 0       # without a loop every depth is the same query
     per_depth: List[dict] = []
@@ -603,8 +657,11 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         # pinning pays where exponentials with symbolic rates make the query
         # hard; polynomial queries that Z3 cannot settle stay as hard pinned
         if status == "inconclusive" and pin and ctx.exps:
-            for p in pin_schedule(model.constants):
-                if deadline and time.perf_counter() > deadline:
+            # first the constants at a closed form's zero case (c = 0: the
+            # exponential vanishes there), then the usual schedule
+            zeros = [{k: v} for k, v in sorted(ctx.zero_pins.items()) if k in model.constants]
+            for p in zeros + pin_schedule(model.constants):
+                if (deadline and time.perf_counter() > deadline) or ctx.spent:
                     break
                 st2, r2, n2, found = _attempt(ctx, j, p, min(timeout, PIN_TIMEOUT), deadline)
                 row["pinned_tries"] = row.get("pinned_tries", 0) + 1
@@ -622,7 +679,9 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         if status == "found":
             start, decisions, steps, final, how, violated = found
             tr = _float_trace(program, start, decisions)
-            pinned = " (found with some constants fixed to 1)" if "pinned" in row else ""
+            pinned = (" (found with some constants fixed: "
+                      + ", ".join(f"{k} = {v}" for k, v in row["pinned"].items()) + ")"
+                      if "pinned" in row else "")
             return BmcResult(FOUND, j, f"{what} of depth {j} (loop iterations){pinned}, "
                                        f"confirmed {how}",
                              start=start, decisions=decisions, steps=steps, final=final,
@@ -638,6 +697,11 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         elif status != "unsat" and not open_note:
             open_note = f"depth {j}: {note}"
         if deadline and time.perf_counter() > deadline:
+            open_note = open_note or f"the time cap ({seconds:g} s) was reached at depth {j}"
+            break
+        if ctx.spent:
+            open_note = open_note or (f"the budget of {ctx.budget} Z3 queries was spent at "
+                                      f"depth {j}")
             break
     last = per_depth[-1]["depth"] if per_depth else depth
     if settled == depth:
@@ -687,6 +751,39 @@ def _try_confirm(program, start, decisions, assumptions, post, reach):
             first_fail = first_fail or (c, ds)
             continue
         last = last or (c, ds)
+    if post is not None and decisions and decisions[-1][0] == "ode":
+        found = _crossing(program, start, decisions, assumptions, post)
+        if found is not None:
+            return found
     if first_fail is not None and last is None:
         return first_fail
     return last
+
+
+def _crossing(program, start, decisions, assumptions, post):
+    """The run with its last flow stopped where an equation of ``post`` is
+    zero (``roots``: a single-instant violation at an irrational time,
+    which no rational duration shows), if the executor confirms one."""
+    from .closedform import exact_closed_form
+    from . import roots
+    last = decisions[-1]
+    ode, dur = last[3], last[1]
+    try:
+        at0 = execute.run(program, dict(start), [d[:3] if d[0] == "ode" else d
+                                                 for d in decisions[:-1]]
+                          + [("ode", Fraction(0))])
+    except execute.Rejected:
+        return None
+    env = at0.env
+    ins = inputs_of(ode)
+    if any(not isinstance(env.get(n), Fraction) for n in ins):
+        return None
+    form = exact_closed_form(ode, {n: env[n] for n in ins})
+    if form is None:
+        return None
+    head = [d[:3] if d[0] == "ode" else d for d in decisions[:-1]]
+    for d in roots.crossings(form, env, post, 2 * dur + 1):
+        c = _confirm(program, dict(start), head + [d], assumptions, post, None)
+        if c.ok:
+            return c, head + [d]
+    return None
