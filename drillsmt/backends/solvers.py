@@ -3,8 +3,10 @@
 ``solve(name, query, timeout)`` asks one solver (``z3``, ``cvc5``,
 ``yices``) or all available ones (``portfolio``) in this process. (The
 checker's worker processes do not use this in-process portfolio: there each
-solver gets workers of its own and ``combine`` joins their answers, so that
-killing one that overruns loses no other's answer.) The in-process
+solver gets workers of its own, so that killing one that overruns loses no
+other's answer; ``worker.Pool.race`` settles each query by the first
+answer that is ``definitive`` and stops the others, and with
+``--cross-check`` ``combine`` joins all their answers.) The in-process
 portfolio runs them side by side, one thread each (Z3 leaves Python's lock
 while it searches, Yices is a child process), and waits for each up to the
 time limit (plus ``_SLACK``), so that every disagreement among those that
@@ -41,6 +43,14 @@ _SOLVE = {"z3": z3backend.solve, "cvc5": cvc5backend.solve, "yices": yicesbacken
 def missing(name: str) -> str:
     """Why solver ``name`` cannot run here ("" if it can)."""
     return {"z3": lambda: "", "cvc5": cvc5backend.missing, "yices": yicesbackend.missing}[name]()
+
+
+def load(name: str) -> None:
+    """Import solver ``name``'s library now (``missing`` only looks for
+    it): a first-answer portfolio does so in the parent before it forks that
+    solver's first worker, so that later workers inherit it."""
+    if name == "cvc5":
+        cvc5backend.version()
 
 
 def available() -> List[str]:
@@ -94,6 +104,23 @@ def combine(answers: List[Tuple[str, SolverResult]], seconds: float) -> SolverRe
     timeout = any(r.reason == "timeout" or "canceled" in r.reason for _, r in answers)
     return SolverResult("unknown", seconds, "timeout" if timeout else reasons,
                         solver="portfolio")
+
+
+def definitive(r: SolverResult, q: Query) -> bool:
+    """Does ``r`` settle query ``q`` on its own, so that a first-answer
+    portfolio may stop the other solvers? Only a literal unsat ("valid"),
+    or a countermodel that is exact (rational values, no stand-ins, no
+    divisor zero) and survives the re-check in exact arithmetic
+    (``z3backend.model_holds``). "unknown", and a model that fails the
+    re-check or cannot be re-checked, settle nothing: the others go on."""
+    if r.status == "valid":
+        return True
+    if r.status != "invalid" or r.approximate or r.reason or not r.model:
+        return False
+    try:
+        return z3backend.model_holds(q, r.model)
+    except Exception:           # z3 rejects the re-check: not re-checked, no answer
+        return False
 
 
 # Set when a portfolio query left a solver thread running past its limit
