@@ -51,7 +51,7 @@ from .logic import evaluate, modal
 from .logic.obligations import Obligation
 from .logic.sequent import Sequent, TooMany, refutes, sequents
 from .results import Value
-from .verdict import Counterexample, EntryResult, ObligationResult, Verdict
+from .verdict import Counterexample, EntryResult, ObligationResult, Verdict, Witness
 
 # the composite checker's own queries that only look for states and starts
 PROBES = frozenset({"sequent context", "candidate start", "at the state",
@@ -107,6 +107,7 @@ class _Composite:
         self.unsupported: List[str] = []
         self.unknown: List[str] = []
         self.errors: List[str] = []     # a sub-check's error (solvers disagree, a bug)
+        self.witnesses: List[Witness] = []   # the confirmed runs of proved diamonds
         self.count = 0
         self.depth = 0
         self.evidence: Dict[ir.Formula, Counterexample] = {}
@@ -238,10 +239,20 @@ class _Composite:
             c = execute.confirm(f.program, dict(start), decisions, reaches=f.body,
                                 assumptions=pin)
             if c.ok and c.initial is True:
-                self.notes.append(f"diamond {_show(f)}: witness run confirmed {c.why}: "
-                                  + _run_text(start, decisions, c))
+                text = f"witness run confirmed {c.why}: " + _run_text(start, decisions, c)
+                self.notes.append(f"diamond {_show(f)}: {text}")
+                self.witnesses.append(self._witness(f, pin, start, decisions, text))
                 return start, decisions, c
         return None
+
+    def _witness(self, f: ir.Diamond, pin: ir.Formula, start, decisions, text) -> Witness:
+        """The report's view of a confirmed witness: the float run for the
+        plot (advice: None when the simulator cannot follow it)."""
+        from .dynamics import bmc
+        return Witness(diamond=printer.formula(f), text=text,
+                       trace=bmc.float_trace(f.program, start, decisions),
+                       model=replace(self.model, problem=ir.Imply(pin, ir.Box(f.program,
+                                                                               f.body))))
 
     def _proposals(self, f: ir.Diamond, pin: ir.Formula):
         """Candidate runs (untrusted): bounded model checking toward the
@@ -508,7 +519,9 @@ class _Composite:
                            seconds=time.perf_counter() - t0, message=message,
                            obligations=tuple(results), counterexample=cex,
                            notes=tuple(dict.fromkeys(self.notes)),
-                           timeout=self.timeout, seed=z3backend.SEED)
+                           timeout=self.timeout, seed=z3backend.SEED,
+                           witnesses=tuple(self.witnesses) if verdict == Verdict.PROVED
+                           else ())
 
 
 def _at_once(m: ir.Formula) -> Optional[ir.Formula]:

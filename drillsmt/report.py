@@ -355,6 +355,8 @@ def write_reports(results: Sequence[EntryResult], directory: str) -> List[str]:
         for r, base in zip(results, names):
             if r.verdict != Verdict.PROVED:
                 written += write_entry_report(r, directory, base)
+            elif r.witnesses:          # a diamond proved by a run: show the run
+                written += write_witness_report(r, directory, base)
         index = os.path.join(directory, "index.md")
         atomic_write(index, index_markdown(results, names).encode("utf-8"))
         written.append(index)
@@ -383,6 +385,39 @@ def write_entry_report(r: EntryResult, directory: str, base: str) -> List[str]:
     md = entry_markdown(r, plots, plot_error)
     path = os.path.join(directory, base + ".md")
     atomic_write(path, md.encode("utf-8"))
+    return [path] + written
+
+
+def write_witness_report(r: EntryResult, directory: str, base: str) -> List[str]:
+    """The page of an entry proved by witness runs (diamonds): each run as
+    confirmed (start, decisions, flows, final state) and its plot."""
+    written: List[str] = []
+    L = [f"# {r.entry or r.file}", "", f"File: `{r.file}`", "",
+         f"**Verdict: proved.** {r.message}", "",
+         "A diamond `<a>P` is proved by one run of `a` that ends in `P`, confirmed by the "
+         "rigorous executor in exact or interval arithmetic; the plot below is the same run "
+         "through the float simulator (advice, not evidence).", ""]
+    for i, w in enumerate(r.witnesses, 1):
+        L += [f"## Witness {i}: {_code(w.diamond)}", "", w.text, ""]
+        if w.trace is None or not getattr(w.trace, "points", None) or w.model is None:
+            L += ["(The simulator could not follow this run: no plot.)", ""]
+            continue
+        name = f"{base}--witness{i}.png"
+        try:
+            from .commands.simulate import plot
+            plot(w.model, w.trace, os.path.join(directory, name))
+        except OSError:
+            raise
+        except Exception as e:      # a plotting bug loses the plot, not the page
+            L += [f"(No plot: {type(e).__name__}: {e}.)", ""]
+            continue
+        written.append(os.path.join(directory, name))
+        L += [f"![witness {i}]({name})", "",
+              f"{len(w.trace.points)} recorded states over "
+              f"{w.trace.points[-1].time:.6g} time units; the goal's slack is the "
+              "postcondition panel (at or above zero where the goal holds).", ""]
+    path = os.path.join(directory, base + ".md")
+    atomic_write(path, "\n".join(L).encode("utf-8"))
     return [path] + written
 
 

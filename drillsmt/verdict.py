@@ -88,6 +88,18 @@ class Sanity:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Witness:
+    """The run that proved a diamond ``<a>P``: confirmed by the rigorous
+    executor (``text`` says how, with its start and decisions); ``trace``
+    is the same run in floats through the simulator, for plots only, and
+    ``model`` the entry as ``assumptions -> [a]P`` that the plot reads."""
+    diamond: str
+    text: str
+    trace: Any = field(default=None, compare=False, repr=False)
+    model: Any = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True, kw_only=True)
 class EntryResult:
     """One entry's verdict and what it rests on (built by keyword)."""
     file: str
@@ -103,3 +115,5 @@ class EntryResult:
     # solver's random seed (None: nothing was solved, e.g. a parse error)
     timeout: Optional[float] = None
     seed: Optional[int] = None
+    # the witness runs of the diamonds a proved entry rests on (reports)
+    witnesses: Tuple[Witness, ...] = ()

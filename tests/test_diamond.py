@@ -109,3 +109,22 @@ def test_a_fixed_start_is_needed_for_the_state_argument():
     # true from x = 0 (x becomes 1), false from x = 1 (2, 4, ... never 1):
     # the state argument from one start must not prove it for all
     assert result("[x := x + 1;]<{x := x + 2;}*>x = 1").verdict != Verdict.PROVED
+
+
+def test_a_proved_diamond_gets_a_report_page_with_its_witness_plot(tmp_path):
+    # issue 15: the witness shown like a counterexample, plot in --report
+    import subprocess
+    import sys
+    f = tmp_path / "reach.kyx"
+    f.write_text('ArchiveEntry "reach"\nProgramVariables Real x; Real v; End.\n'
+                 'Problem x = 0 & v = 1 -> <{{x := x + 1; ++ v := 2;} {x\' = v}}*> x >= 3 End.\n'
+                 'End.\n')     # a loop: no axiom removes it, a witness run proves it
+    rep = tmp_path / "rep"
+    p = subprocess.run([sys.executable, "-m", "drillsmt", "check", str(f), "--report", str(rep)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and "PROVED" in p.stdout, p.stdout + p.stderr
+    [page] = [m for m in rep.glob("*.md") if m.name != "index.md"]
+    text = page.read_text()
+    assert "Witness 1" in text and "witness run confirmed" in text
+    [png] = rep.glob("*--witness1.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"]({png.name})" in text

@@ -464,7 +464,7 @@ def _confirm(program, start, decisions, assumptions, goal_false, goal_true):
     return c
 
 
-def _float_trace(program, start, decisions):
+def float_trace(program, start, decisions):
     """The run in floats through the simulator, for plots and reports."""
     loops = [d[1] for d in decisions if d[0] == "loop"]
     rest = [(d[0], float(d[1])) if d[0] == "ode" else d for d in decisions if d[0] != "loop"]
@@ -729,7 +729,7 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
             on_depth(row)
         if status == "found":
             start, decisions, steps, final, how, violated = found
-            tr = _float_trace(program, start, decisions)
+            tr = float_trace(program, start, decisions)
             pinned = (" (found with some constants fixed: "
                       + ", ".join(f"{k} = {v}" for k, v in row["pinned"].items()) + ")"
                       if "pinned" in row else "")
