@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import signal
 import sys
 import threading
@@ -209,14 +210,15 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
         return EntryResult(file, entry.name, Verdict.ERROR, time.perf_counter() - t0,
                            f"internal error (please report): {type(e).__name__}: {e}")
     session = z3backend.Session()
-    ok, results, notes, _ = _solve_goals(goals, timeout, session, pool)
+    cache = SynthesisCache() if options.synthesis else None   # reused by the rounds
+    ok, results, notes, _ = _solve_goals(goals, timeout, session, pool, cache)
     bounded = _once(lambda: _bounded(model, options)) if options.bmc_depth > 0 else None
     if not ok and options.synthesis and not (bounded and bounded()[0] is not None):
         # Untrusted proposals, each re-proved by the rules; on failure the
         # entry is decided on the goals as written. Bounded model checking
         # goes first: on an unsafe model it finds the run in about a second,
         # where synthesis would spend its whole budget before giving up.
-        found = _synthesise(model, archive, text, options, session, pool, t0)
+        found = _synthesise(model, archive, text, options, session, pool, t0, cache, results)
         if found is not None:
             generator, results, notes = found
     decided = _decide(file, entry.name, results, notes, time.perf_counter() - t0, model.names,
@@ -252,7 +254,7 @@ def _solve_goals(goals, timeout: float, session, pool: SolverPool, cache=None):
 
 
 def _synthesise(model, archive, text, options: opts.Options, session, pool: SolverPool,
-                t0: float):
+                t0: float, cache: Optional["SynthesisCache"] = None, written=()):
     """Ask the synthesis layer (untrusted) for cut chains and loop
     invariants and prove them with the trusted rules, Houdini style:
     drop the cuts that failed and try again. Returns (generator, results,
@@ -264,10 +266,16 @@ def _synthesise(model, archive, text, options: opts.Options, session, pool: Solv
     except Exception:            # a proposer bug: no synthesis, nothing else lost
         return None
     limit = min(options.timeout, options.synthesis_timeout)
-    cache: dict = {}
+    cache = SynthesisCache() if cache is None else cache
+    # a counted budget of new solver queries, scaled by what is left to prove
+    left = len({r.obligation.id for r in written if r.used and r.status != "valid"})
+    cache.allowance = cache.asked + sy.query_budget(left, options.synthesis_obligations)
     start = time.perf_counter()
     generated = 0
     for _ in range(sy.MAX_ROUNDS):
+        if cache.asked >= cache.allowance:
+            return None
+        asked, valid = cache.asked, cache.valid()
         if time.perf_counter() - start > options.synthesis_seconds:
             return None
         try:
@@ -293,7 +301,11 @@ def _synthesise(model, archive, text, options: opts.Options, session, pool: Solv
             return generator, results, notes
         failed = [origin for origin, ids in generator.cut_obligations.items()
                   if any(i in solved and solved[i].status != "valid" for i in ids)]
-        if not proposer.refine(failed) and not proposer.escalate():
+        dropped = proposer.refine(failed)
+        # a round that proved nothing new: dropping more of the same cuts
+        # only weakens the hypotheses, so only new candidates can help
+        fruitless = cache.asked == asked or cache.valid() == valid
+        if (fruitless or not dropped) and not proposer.escalate():
             return None
     return None
 
@@ -383,10 +395,28 @@ def solve_all(obligations: List[Obligation], timeout: float, session, pool: Solv
         else:
             work.append((i, q))
     if cache is not None:
-        todo = [(i, q) for i, q in work if q not in cache]
-        for (i, q), r in zip(todo, pool.solve([q for _, q in todo], timeout)):
-            cache[q] = r
-        answers = [cache[q] for _, q in work]
+        # keyed up to a renaming of the symbols (the rounds of a synthesis
+        # name their fresh symbols afresh); a hit under another naming
+        # keeps its status, never its model (that names other symbols)
+        keys = [query_key(q) for _, q in work]
+        todo, seen = [], set()
+        for (_, q), k in zip(work, keys):
+            if k not in cache and k not in seen:
+                seen.add(k)
+                todo.append((k, q))
+        if cache.allowance is not None:
+            todo = todo[:max(0, cache.allowance - cache.asked)]
+        for (k, q), r in zip(todo, pool.solve([q for _, q in todo], timeout)):
+            cache[k] = (q, r)
+        cache.asked += len(todo)
+        answers = []
+        for (_, q), k in zip(work, keys):
+            if k not in cache:      # over the budget: not asked, so not known
+                answers.append(SolverResult("unknown", 0.0, "not asked: the entry's "
+                                            "synthesis budget is spent"))
+                continue
+            q0, r = cache[k]
+            answers.append(r if q0 == q else replace(r, model=()))
     else:
         answers = pool.solve([q for _, q in work], timeout)
     for (i, _), r in zip(work, answers):
@@ -394,6 +424,49 @@ def solve_all(obligations: List[Obligation], timeout: float, session, pool: Solv
         out[i] = ObligationResult(ob, r.status, r.seconds, r.reason, r.model, solver=r.solver,
                                   approximate=r.approximate)
     return out
+
+
+class SynthesisCache(dict):
+    """Solver answers by ``query_key``, shared by the solve as written and
+    the synthesis rounds of one entry; ``allowance``: how many queries the
+    rounds may ask in all (None: no limit), ``asked``: how many they did."""
+
+    def __init__(self):
+        super().__init__()
+        self.allowance: Optional[int] = None
+        self.asked = 0
+
+    def valid(self) -> int:
+        return sum(1 for _, r in self.values() if r.status == "valid")
+
+
+_SYMBOL = re.compile(r"\|[^|]*\||\$[^\s()|]+")
+
+
+def query_key(q) -> tuple:
+    """``q`` with its symbols renamed in the order they first occur: equal
+    keys are the same question up to a consistent renaming of its symbols,
+    so they have the same answer. Every symbol is one whole token (``$x``,
+    or ``|...|`` when quoted: ``backends.smtlib.symbol``) and distinct
+    tokens get distinct names, so two different questions never share a
+    key."""
+    from .backends.smtlib import symbol
+    names: Dict[str, str] = {}
+
+    def sym(m):
+        t = m.group(0)
+        n = names.get(t)
+        if n is None:
+            n = names[t] = f"$v{len(names)}"
+        return n
+
+    def ren(text: str) -> str:
+        return _SYMBOL.sub(sym, text)
+    out = []
+    for t in list(q.hypotheses) + [q.goal]:
+        out.append((ren(t.smt), tuple(ren(f) for f in t.facts),
+                    tuple(sorted((ren(symbol(f)), a, srt) for f, a, srt in t.funs))))
+    return tuple(out)
 
 
 def _infeasible_branches(goals, timeout: float, session,

@@ -37,11 +37,21 @@ from ..frontend.walk import conj, conjuncts, free_symbols, nodes
 from . import loops, odecuts, tactics
 
 MAX_ROUNDS = 6          # Houdini rounds per entry
+BASE_QUERIES = 60       # new solver queries per entry: a base ...
+QUERIES_PER_GOAL = 30   # ... and this many per obligation left unproved as written
 MAX_CUTS = 40           # candidates per ODE
 CLOCK = "t__syn"        # the clock ghost's name (the rules refuse it if taken)
 # what each tier of odecuts.propose holds
 TECHNIQUES = ("first integrals or hinted cuts", "bound cuts in time",
               "event surfaces and targets", "guarded targets")
+
+
+def query_budget(left: int, cap: int) -> int:
+    """How many new solver queries the rounds of one entry may ask: a
+    counted budget (the same on any machine) that grows with the
+    obligations left unproved as written, at most ``cap``. An entry whose
+    proposals all fail stops here instead of timing out round after round."""
+    return min(cap, BASE_QUERIES + QUERIES_PER_GOAL * max(1, left))
 
 
 def strip_annotations(model):

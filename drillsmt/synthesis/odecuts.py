@@ -261,11 +261,8 @@ def _first_integrals(field_, clock, ev) -> List[ir.Formula]:
         rows = sympy.zeros(0, len(xs))
     else:
         rows = sympy.Matrix([[sympy.diff(e, l) for l in lam] for e in eqs])
-    try:
-        basis = rows.nullspace(simplify=True) if rows.rows else \
-            [sympy.Matrix([1 if i == k else 0 for i in range(len(xs))]) for k in range(len(xs))]
-    except Exception:       # a singular symbolic pivot: no candidates from here
-        return []
+    basis = nullspace(rows) if rows.rows else \
+        [sympy.Matrix([1 if i == k else 0 for i in range(len(xs))]) for k in range(len(xs))]
     out = []
     for v in basis[:6]:
         piv = next((c for c in v if c != 0), None)
@@ -283,6 +280,36 @@ def _first_integrals(field_, clock, ev) -> List[ir.Formula]:
         except NotDifferentiable:
             continue
     return out
+
+
+MAX_PARAMETERS = 4      # symbolic constants in a linear system solved exactly
+MAX_SYMBOLIC = 48       # unknowns x constants of a system solved over a function field
+
+
+def nullspace(rows: "sympy.Matrix") -> list:
+    """A basis of the nullspace of ``rows`` (sympy's DomainMatrix over the
+    rationals or a rational function field of the constants: exact, and
+    without the expression swell of ``Matrix.nullspace``); [] when the
+    system has too many symbolic constants or cannot be solved exactly."""
+    from sympy.polys.matrices import DomainMatrix
+    params = sorted(set().union(*(e.free_symbols for e in rows)) if rows else set(),
+                    key=str)
+    if len(params) > MAX_PARAMETERS:
+        return []
+    try:
+        if params:
+            # the rank at a point of the constants is at most the generic
+            # rank: no nullspace there, none at all (exact, over QQ, fast)
+            at = {p: sympy.Rational(7 + 3 * i, 5 + 2 * i) for i, p in enumerate(params)}
+            probe = DomainMatrix.from_Matrix(rows.subs(at)).to_field()
+            if probe.nullspace().shape[0] == 0:
+                return []
+            if rows.cols * len(params) > MAX_SYMBOLIC:
+                return []       # exact elimination over a function field swells
+        ns = DomainMatrix.from_Matrix(rows).to_field().nullspace().to_Matrix()
+    except Exception:       # a coefficient outside a polynomial domain
+        return []
+    return [ns.row(i).T for i in range(ns.rows)]
 
 
 MAX_DEGREE = 3          # polynomial first integrals: template degree
@@ -314,10 +341,7 @@ def _polynomial_integrals(field_, clock, ev) -> List[ir.Formula]:
             continue
         eqs = sympy.Poly(lie, *syms).coeffs()
         rows = sympy.Matrix([[sympy.diff(e, c) for c in cs] for e in eqs])
-        try:
-            basis = rows.nullspace(simplify=True)
-        except Exception:
-            continue
+        basis = nullspace(rows)
         for v in basis[:4]:
             piv = next((c for c in reversed(list(v)) if c != 0), None)
             if piv is None:
