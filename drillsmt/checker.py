@@ -300,7 +300,7 @@ def _synthesise(model, archive, text, options: opts.Options, session, pool: Solv
                 notes.append("synthesis techniques: " + ", ".join(how))
             return generator, results, notes
         failed = [origin for origin, ids in generator.cut_obligations.items()
-                  if any(i in solved and solved[i].status != "valid" for i in ids)]
+                  if _cut_failed(ids, solved)]
         dropped = proposer.refine(failed)
         # a round that proved nothing new: dropping more of the same cuts
         # only weakens the hypotheses, so only new candidates can help
@@ -308,6 +308,14 @@ def _synthesise(model, archive, text, options: opts.Options, session, pool: Solv
         if (fruitless or not dropped) and not proposer.escalate():
             return None
     return None
+
+
+def _cut_failed(ids, solved) -> bool:
+    """A proposed cut failed: its dI init (the first of its obligations,
+    ``rules.di``) or every one of its alternatives after it (dI, dbx)."""
+    def bad(i):
+        return i in solved and solved[i].status != "valid"
+    return bool(ids) and (bad(ids[0]) or (len(ids) > 1 and all(bad(i) for i in ids[1:])))
 
 
 def _sanity(sites, results, timeout: float, session, pool: SolverPool) -> Sanity:

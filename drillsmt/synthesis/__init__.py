@@ -100,6 +100,7 @@ class Synthesizer:
         self.hints = tactics.hints(model, shared_definitions, text)
         self._cands: Dict[int, tuple] = {}          # ODE id -> (ODE, clock, ghost?, cuts)
         self._alive: Dict[tuple, Tuple[int, ...]] = {}   # (ODE id, path) -> cut indices
+        self._offered: Dict[tuple, Tuple[int, ...]] = {}  # ... -> the chain last offered
         self._loops: Dict[int, tuple] = {}
         self.tier = 0                                # the candidate tiers offered so far
         self._how: Dict[str, list] = {}              # label -> techniques
@@ -114,7 +115,11 @@ class Synthesizer:
             if ghost:
                 clock = CLOCK
             # the cuts written on this ODE come first: untrusted like the rest
-            ctx = self.facts.context(a, list(a.invariants) + self.hints.cuts)
+            # as separate cuts of the chain, conjunct by conjunct: each is
+            # then proved with the ones before it (a conjunction written as
+            # one cut is proved by dI/dbx without any of its parts)
+            ctx = self.facts.context(a, [c for j in list(a.invariants) + self.hints.cuts
+                                         for c in conjuncts(j)])
             try:
                 tiers = odecuts.propose(a, clock, ctx)
             except Exception:        # a proposer bug loses its proposals, nothing else
@@ -156,6 +161,9 @@ class Synthesizer:
                 alive = tuple(rest)
         if not alive:
             return []
+        # what is offered, by position in the chain: ``refine`` reads the
+        # failures by that position (the ghost's own cut may be left out)
+        self._offered[(id(a), path)] = alive
         chain = tuple(cuts[i] for i in alive)
         uses_clock = ghost and any(clock in free_symbols(c) for c in chain)
         g = clock if uses_clock else None
@@ -178,10 +186,11 @@ class Synthesizer:
         for ode_id, path, k in failed:
             by_key.setdefault((ode_id, path), set()).add(k)
         for key, ks in by_key.items():
-            alive = self._alive.get(key)
-            if alive is None:
+            alive, offered = self._alive.get(key), self._offered.get(key)
+            if alive is None or offered is None:
                 continue
-            keep = tuple(i for j, i in enumerate(alive) if j not in ks)
+            gone = {offered[j] for j in ks if j < len(offered)}
+            keep = tuple(i for i in alive if i not in gone)
             if keep != alive:
                 self._alive[key] = keep
                 changed = True

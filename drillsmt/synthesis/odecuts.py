@@ -198,6 +198,7 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
     tiers[0] += [f for f in ctx.hints if free_symbols(f) & ev]
     tiers[0] += _first_integrals(field_, clock, ev)
     tiers[0] += _polynomial_integrals(field_, clock, ev)
+    tiers[0] += _darboux_cuts(field_, clock, ev, dom + list(ctx.targets) + list(ctx.hints))
     tiers[1] += _bounds(field_, clock, ev, signs, static_lo, static_hi)
     tiers[2] += _surfaces(dom, ev)
     tiers[2] += [j for j in ctx.targets if free_symbols(j) & ev]
@@ -355,6 +356,26 @@ def _polynomial_integrals(field_, clock, ev) -> List[ir.Formula]:
                 out.append(ir.Cmp("=", to_ir(q, clock), to_ir(old, clock)))
             except NotDifferentiable:
                 continue
+    return out
+
+
+MAX_DARBOUX = 6         # Darboux polynomials per ODE (five sign cuts each)
+
+
+def _darboux_cuts(field_, clock, ev, formulas) -> List[ir.Formula]:
+    """``p = 0``, ``p > 0``, ``p < 0``, ``p >= 0``, ``p <= 0`` for the Darboux
+    polynomials p of the field (``darboux``): whichever holds at the start
+    is kept by the flow, the others fail their dI init and are dropped."""
+    from .darboux import darboux, polynomials_of
+    polys = polynomials_of(formulas, lambda t: to_sympy(t, ev))
+    out = []
+    for p in darboux(field_, clock, polys)[:MAX_DARBOUX]:
+        try:
+            t = to_ir(p, clock)
+        except NotDifferentiable:
+            continue
+        for op in ("=", ">", "<", ">=", "<="):
+            out.append(ir.Cmp(op, t, ZERO))
     return out
 
 

@@ -1,0 +1,157 @@
+"""Darboux polynomials of an ODE (untrusted: each candidate becomes a cut
+that the rules prove by dI or dbx, or drop).
+
+A polynomial ``p`` of the evolving variables is a Darboux polynomial of
+the field ``f`` when its Lie derivative is a polynomial multiple of it,
+``p' = g*p``: then ``p = 0``, ``p > 0``, ``p >= 0``, ``p < 0``, ``p <= 0``
+are each kept by the flow (KeYmaera X's dbx), whichever holds at the
+start. Two sources, both exact (sympy over the rationals or the model's
+constants):
+
+- the irreducible factors of the polynomials the model names (the field's
+  right-hand sides, the atoms of the precondition, postcondition, domain
+  and written invariants): such a factor is Darboux when it divides its
+  own Lie derivative (``x2' = x2*(2*x3 - 1)``);
+- templates with a constant cofactor: for a linear field, ``p' = lam*p`` is
+  an eigenvector of the Lie derivative on the polynomials of degree 1 or 2
+  (sympy's exact eigenvectors; only rational eigenvalues, so that the
+  candidate is a polynomial with rational coefficients).
+
+The rules compute the cofactor themselves (by division), so a wrong
+candidate here can only fail its obligations.
+"""
+
+from __future__ import annotations
+
+from typing import Dict, List
+
+import sympy
+
+from ..frontend import ir
+from ..frontend.walk import conjuncts
+
+MAX_FACTORS = 12        # factor candidates per ODE
+MAX_TEMPLATE = 15       # monomials of an eigenvector template
+ZERO = 0
+
+
+def _lie(p, field_: Dict[sympy.Symbol, object]):
+    return sympy.expand(sum(sympy.diff(p, x) * fx for x, fx in field_.items()))
+
+
+def _divides(p, q, gens) -> bool:
+    try:
+        _, r = sympy.div(sympy.Poly(q, *gens), sympy.Poly(p, *gens))
+    except Exception:       # not polynomial in the evolving variables
+        return False
+    return r.is_zero
+
+
+def polynomials_of(formulas, to_sympy) -> list:
+    """``left - right`` of every comparison among the conjuncts (and
+    disjuncts, negations opened) of ``formulas``, as sympy expressions."""
+    out = []
+
+    def walk(f):
+        if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+            walk(f.left)
+            walk(f.right)
+        elif isinstance(f, ir.Not):
+            walk(f.arg)
+        elif isinstance(f, ir.Cmp):
+            try:
+                out.append(sympy.expand(to_sympy(f.left) - to_sympy(f.right)))
+            except Exception:
+                pass
+    for f in formulas:
+        for c in conjuncts(f):
+            walk(c)
+    return out
+
+
+def darboux(field_: Dict[str, object], clock: str, polys) -> List[object]:
+    """Darboux polynomials (sympy expressions) of ``field_`` (evolving name
+    -> right-hand side, sympy), the clock aside: factors of ``polys`` and of
+    the right-hand sides, then eigenvectors of a linear field."""
+    names = sorted(x for x in field_ if x != clock)
+    gens = [sympy.Symbol(x, real=True) for x in names]
+    if not gens:
+        return []
+    fs = {g: sympy.expand(field_[x]) for g, x in zip(gens, names)}
+    if any(not v.is_polynomial(*gens) for v in fs.values()):
+        return []
+    out, seen = [], set()
+
+    def add(p):
+        p = sympy.expand(p)
+        if p.is_number or not (p.free_symbols & set(gens)):
+            return
+        # one representative up to a constant factor (leading coefficient 1)
+        try:
+            lc = sympy.Poly(p, *gens).LC()
+        except Exception:
+            return
+        p = sympy.expand(p / lc)
+        if p in seen:
+            return
+        seen.add(p)
+        out.append(p)
+
+    cands = []
+    for q in list(polys) + list(fs.values()):
+        try:
+            _, fl = sympy.factor_list(q, *gens)
+        except Exception:
+            continue
+        for f, _ in fl:
+            if f.free_symbols & set(gens) and f not in cands:
+                cands.append(f)
+    for f in cands[:4 * MAX_FACTORS]:
+        if len(out) >= MAX_FACTORS:
+            break
+        if _divides(f, _lie(f, fs), gens):
+            add(f)
+    for p in _eigen(fs, gens):
+        add(p)
+    return out
+
+
+def _eigen(fs, gens) -> list:
+    """Polynomials p of degree 1 (and 2 in two or three variables) with
+    p' = lam*p for a rational lam, for a linear field (constant
+    coefficients)."""
+    try:
+        if any(sympy.Poly(v, *gens).total_degree() > 1 for v in fs.values()):
+            return []
+    except Exception:
+        return []
+    if any(v.free_symbols - set(gens) for v in fs.values()):
+        return []       # symbolic coefficients: eigenvalues are not rational in general
+    out = []
+    for deg in (1, 2):
+        monos = sorted((m for m in sympy.itermonomials(gens, deg)
+                        if sympy.Poly(m, *gens).total_degree() == deg),
+                       key=sympy.default_sort_key)
+        if len(monos) > MAX_TEMPLATE:
+            break
+        # the Lie derivative maps homogeneous polynomials of degree deg to
+        # themselves (the constant parts of an affine field aside: then skip)
+        if any(sympy.Poly(v, *gens).coeff_monomial(1) != 0 for v in fs.values()):
+            return out
+        cols = []
+        for m in monos:
+            lm = sympy.Poly(_lie(m, fs), *gens)
+            cols.append([lm.coeff_monomial(n) for n in monos])
+        mat = sympy.Matrix(cols).T
+        try:
+            vecs = mat.eigenvects()
+        except Exception:
+            continue
+        for lam, _, vs in vecs:
+            if not lam.is_rational:
+                continue
+            for v in vs:
+                p = sum(c * m for c, m in zip(v, monos))
+                if p != 0:
+                    out.append(sympy.expand(p))
+    return out

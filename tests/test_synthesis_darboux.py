@@ -1,0 +1,105 @@
+"""Darboux polynomials, split written cuts, and the Houdini bookkeeping
+(which cut failed) of the synthesis layer.
+
+Every proposal is re-proved by the rules: a proposer forced to return
+a polynomial that is not Darboux (an invalid cofactor) never yields
+``proved`` on a false formula.
+"""
+
+from __future__ import annotations
+
+import sympy
+
+from conftest import problem
+from drillsmt import synthesis
+from drillsmt.checker import check_text
+from drillsmt.synthesis import darboux, odecuts
+from drillsmt.verdict import Verdict
+
+
+def _one(text, **kw):
+    [r] = check_text(text, "<test>", 5.0, bmc=False, search=0, **{"synthesis": True, **kw})
+    return r
+
+
+X, Y, Z = (sympy.Symbol(n, real=True) for n in ("x", "y", "z"))
+
+
+def test_a_factor_that_divides_its_derivative_is_darboux():
+    field = {"x": X * (2 * Z - 1), "y": 1 - Y, "z": X - Z ** 2}
+    ps = darboux.darboux(field, "t", [Y - 3])
+    assert X in ps                  # x' = x*(2z - 1)
+    assert Y - 3 not in ps          # (y - 3)' = -(y - 1): not a multiple of y - 3
+    assert all(sympy.div(sympy.expand(sum(sympy.diff(p, v) * field[str(v)]
+                                          for v in (X, Y, Z))), p, X, Y, Z)[1] == 0
+               for p in ps)
+
+
+def test_eigenvectors_of_a_linear_field():
+    # x' = y, y' = x: x + y grows like e^t, x - y like e^-t; x^2 - y^2 is conserved
+    ps = darboux.darboux({"x": Y, "y": X}, "t", [])
+    assert X + Y in ps and X - Y in ps
+    assert any(sympy.expand(p - (X ** 2 - Y ** 2)) == 0 or sympy.expand(p + (Y ** 2 - X ** 2)) == 0
+               for p in ps), ps
+
+
+def test_the_darboux_sign_cut_proves_what_dI_cannot():
+    # x stays positive (x' = x*y); x >= 1/2 is no differential invariant, and
+    # the postcondition x > 0 is proved with the sign cut x > 0 by dbx
+    f = problem("Real x; Real y;", "x = 1 & y = 0 -> [{x' = x*y, y' = -y + x^2}](x > 0)")
+    r = _one(f)
+    assert r.verdict == Verdict.PROVED, r.message
+
+
+def test_a_forced_non_darboux_polynomial_never_proves_a_false_formula(monkeypatch):
+    # y' = 1 leaves y = 0 at once: a proposer claiming y is Darboux (with
+    # whatever cofactor) hands the rules y = 0, which dbx must reject
+    monkeypatch.setattr(darboux, "darboux", lambda field, clock, polys: [Y, X - Y])
+    f = problem("Real x; Real y;", "x = 0 & y = 0 -> [{x' = x, y' = 1}](y <= 0)")
+    r = _one(f)
+    assert r.verdict != Verdict.PROVED, r.notes
+    r = _one(f, ignore_annotations=True)
+    assert r.verdict != Verdict.PROVED, r.notes
+
+
+def test_a_written_conjunction_is_offered_conjunct_by_conjunct():
+    # y <= 0 is proved only once y - x + 1 <= 0 is known, and the second
+    # part by dI: the chain (A, B) works where the one cut A & B does not
+    text = problem("Real x; Real y;",
+                   "x = 2 & y = -1 -> [{x' = 1, y' = x - y - 1}@invariant(x - y - 1 >= 0 & x >= 2)]"
+                   "(x >= 2)")
+    r = _one(text)
+    assert r.verdict == Verdict.PROVED, r.message
+
+
+def test_houdini_drops_only_the_cuts_that_failed(monkeypatch):
+    # a chain of a true cut proved by dbx only (dI fails), a false cut and a
+    # cut that needs the first: the false one is dropped, the others kept
+    from drillsmt.frontend.parser import parse_formula
+
+    def cuts(ode, clock, ctx):
+        # tier 0 starts with the clock's cut, as odecuts.propose has it
+        return [[parse_formula(f"{clock} >= old({clock})"), parse_formula("x > 0"),
+                 parse_formula("y >= 5"), parse_formula("x*y >= 0")], [], [], []]
+    monkeypatch.setattr(odecuts, "propose", cuts)
+    f = problem("Real x; Real y;", "x = 1 & y = 1 -> [{x' = x*y, y' = x}](x*y >= 0 & x > 0)")
+    r = _one(f)
+    assert r.verdict == Verdict.PROVED, r.message
+    used = [n for n in r.notes if n.startswith("synthesised @invariant(")]
+    assert used and "y >= 5" not in used[0] and "x > 0" in used[0], r.notes
+
+
+def test_a_failed_alternative_of_a_proved_cut_does_not_drop_it():
+    from drillsmt.checker import _cut_failed
+    from drillsmt.verdict import ObligationResult
+
+    class R:
+        def __init__(self, status):
+            self.status = status
+    solved = {"O1": R("valid"), "O2": R("invalid"), "O3": R("valid")}
+    assert not _cut_failed(["O1", "O2", "O3"], solved)     # dI failed, dbx proved it
+    solved["O3"] = R("unknown")
+    assert _cut_failed(["O1", "O2", "O3"], solved)
+    assert _cut_failed(["O1", "O3"], {"O1": R("invalid"), "O3": R("valid")})   # init failed
+    assert not _cut_failed(["O1", "O2"], {"O1": R("valid")})   # not asked yet
+    assert ObligationResult  # the real results carry .status the same way
