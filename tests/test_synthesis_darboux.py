@@ -8,12 +8,13 @@ a polynomial that is not Darboux (an invalid cofactor) never yields
 
 from __future__ import annotations
 
+import pytest
 import sympy
 
 from conftest import problem
 from drillsmt import synthesis
 from drillsmt.checker import check_text
-from drillsmt.synthesis import darboux, odecuts
+from drillsmt.synthesis import barrier, darboux, odecuts
 from drillsmt.verdict import Verdict
 
 
@@ -103,3 +104,42 @@ def test_a_failed_alternative_of_a_proved_cut_does_not_drop_it():
     assert _cut_failed(["O1", "O3"], {"O1": R("invalid"), "O3": R("valid")})   # init failed
     assert not _cut_failed(["O1", "O2"], {"O1": R("valid")})   # not asked yet
     assert ObligationResult  # the real results carry .status the same way
+
+
+# ------------------------------------------------------------- barriers
+BARRIER = problem("Real x; Real y;", "x^2 + y^2 <= 1/4 -> [{x' = -x + y, y' = -x - y}] x < 1")
+
+
+def test_barrier_certificates_are_fitted_and_rational():
+    from drillsmt.frontend import ir
+    from drillsmt.frontend.parser import parse_formula
+    from drillsmt.logic.lie import to_sympy
+    field = {"x": -X + Y, "y": -X - Y}
+    bs = barrier.certificates(field, "t", [parse_formula("x^2 + y^2 <= 1/4")],
+                              parse_formula("x < 1"), None,
+                              lambda t: to_sympy(t, frozenset({"x", "y"})))
+    assert bs
+    for b in bs:
+        assert all(c.is_Rational for c in sympy.Poly(b, X, Y).coeffs())
+    # deterministic: the same fit twice
+    assert bs == barrier.certificates(field, "t", [parse_formula("x^2 + y^2 <= 1/4")],
+                                      parse_formula("x < 1"), None,
+                                      lambda t: to_sympy(t, frozenset({"x", "y"})))
+    assert ir  # the candidates are turned into cuts by odecuts
+
+
+@pytest.mark.slow
+def test_a_barrier_certificate_proves_what_nothing_else_does():
+    r = _one(BARRIER, ignore_annotations=True)
+    assert r.verdict == Verdict.PROVED, r.message
+    assert any("barrier certificates" in n for n in r.notes), r.notes
+
+
+def test_a_forced_wrong_barrier_never_proves_a_false_formula(monkeypatch):
+    # the flow x' = 1 leaves x < 1; barriers whose rounded coefficients fail
+    # (not decreasing, not separating, or false at the start) must be dropped
+    wrong = [X ** 2 + Y ** 2 - 100, X - 1, -X - 1, X ** 2 - sympy.Rational(1, 4)]
+    monkeypatch.setattr(barrier, "certificates", lambda *a, **k: wrong)
+    f = problem("Real x; Real y;", "x^2 + y^2 <= 1/4 -> [{x' = 1, y' = -y}] x < 1")
+    r = _one(f, ignore_annotations=True)
+    assert r.verdict != Verdict.PROVED, r.notes

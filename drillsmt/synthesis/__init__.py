@@ -129,7 +129,9 @@ class Synthesizer:
                 for c in t[:max(0, MAX_CUTS - len(cuts))]:
                     cuts.append(c)
                     tier_of.append(k)
-            hit = self._cands[id(a)] = (a, clock, ghost, tuple(cuts), tuple(tier_of))
+            tags = tuple(ctx.tags.get(printer.formula(c), TECHNIQUES[min(k, len(TECHNIQUES) - 1)])
+                         for c, k in zip(cuts, tier_of))
+            hit = self._cands[id(a)] = (a, clock, ghost, tuple(cuts), tuple(tier_of), tags)
         return hit
 
     def escalate(self) -> bool:
@@ -147,7 +149,7 @@ class Synthesizer:
     def ode_chains(self, a: ir.ODE, path) -> list:
         """[(key, label, cuts, clock ghost or None)] for this ODE on this
         branch: the chain of the candidates still alive there."""
-        _, clock, ghost, cuts, tier_of = self._candidates(a)
+        _, clock, ghost, cuts, tier_of, tags = self._candidates(a)
         if not cuts:
             return []
         alive = self._alive.setdefault(
@@ -168,7 +170,7 @@ class Synthesizer:
         uses_clock = ghost and any(clock in free_symbols(c) for c in chain)
         g = clock if uses_clock else None
         label = "synthesised " + kyx(chain, g)
-        self._how[label] = sorted({TECHNIQUES[tier_of[i]] for i in alive})
+        self._how[label] = sorted({tags[i] for i in alive if i != 0 or not ghost})
         return [(alive, label, chain, g)]
 
     def techniques(self, labels) -> list:
@@ -257,7 +259,19 @@ class _Facts:
                 if case not in guards and not (free_symbols(case) & ev) and \
                         not isinstance(case, ir.TrueF):
                     guards.append(case)
-        return odecuts.Context(signs, targets, guards[:6], list(hint_cuts))
+        return odecuts.Context(signs, targets, guards[:6], list(hint_cuts),
+                               self._barrier_problem(a))
+
+    def _barrier_problem(self, a: ir.ODE):
+        """(precondition conjuncts, postcondition) when the Problem is
+        ``pre -> [a] post`` with ``a`` its whole program."""
+        f = self.model.problem
+        while isinstance(f, (ir.Imply, ir.Forall)):
+            f = f.body if isinstance(f, ir.Forall) else f.right
+        if isinstance(f, ir.Box) and f.program is a and \
+                not any(isinstance(n, (ir.Box, ir.Diamond)) for n in nodes(f.body)):
+            return (list(self.pre), f.body)
+        return None
 
 
 def _cases(f: ir.Formula) -> list:

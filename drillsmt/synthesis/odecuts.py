@@ -53,6 +53,11 @@ class Context:
     targets: List[ir.Formula] = field(default_factory=list)
     guards: List[ir.Formula] = field(default_factory=list)
     hints: List[ir.Formula] = field(default_factory=list)  # from the Tactic text
+    # the precondition and postcondition when the Problem is ``pre -> [ode] post``
+    # (for barrier certificates), else None
+    barrier: Optional[tuple] = None
+    # filled by ``propose``: candidate (as .kyx text) -> the technique that proposed it
+    tags: Dict[str, str] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------ signs
@@ -194,12 +199,23 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
         if v == 0:
             signs.setdefault(OLD + x, NONPOS)
     g = ir.Var(clock)
+
+    def tag(fs, how):
+        for f in fs:
+            ctx.tags.setdefault(printer.formula(f), how)
+        return fs
     tiers: List[List[ir.Formula]] = [[ir.Cmp(">=", g, ir.Old(g))], [], [], []]
     tiers[0] += [f for f in ctx.hints if free_symbols(f) & ev]
     tiers[0] += _first_integrals(field_, clock, ev)
     tiers[0] += _polynomial_integrals(field_, clock, ev)
-    tiers[0] += _darboux_cuts(field_, clock, ev, dom + list(ctx.targets) + list(ctx.hints))
-    tiers[1] += _bounds(field_, clock, ev, signs, static_lo, static_hi)
+    tag(tiers[0], "first integrals or hinted cuts")
+    tiers[0] += tag(_darboux_cuts(field_, clock, ev, dom + list(ctx.targets) + list(ctx.hints)),
+                    "Darboux polynomials")
+    tiers[1] += tag(_bounds(field_, clock, ev, signs, static_lo, static_hi),
+                    "bound cuts in time")
+    if ctx.barrier is not None:
+        tiers[1] += tag(_barriers(field_, clock, ev, ctx.barrier, ode.domain),
+                        "barrier certificates (LP)")
     tiers[2] += _surfaces(dom, ev)
     tiers[2] += [j for j in ctx.targets if free_symbols(j) & ev]
     for a in ctx.guards:
@@ -356,6 +372,24 @@ def _polynomial_integrals(field_, clock, ev) -> List[ir.Formula]:
                 out.append(ir.Cmp("=", to_ir(q, clock), to_ir(old, clock)))
             except NotDifferentiable:
                 continue
+    return out
+
+
+MAX_BARRIERS = 4
+
+
+def _barriers(field_, clock, ev, problem, domain) -> List[ir.Formula]:
+    """``B <= 0`` for the barrier certificates fitted by ``barrier``."""
+    from .barrier import certificates
+    pre, post = problem
+    out = []
+    for b in certificates(field_, clock, pre, post, domain, lambda t: to_sympy(t, ev)):
+        try:
+            out.append(ir.Cmp("<=", to_ir(b, clock), ZERO))
+        except NotDifferentiable:
+            continue
+        if len(out) >= MAX_BARRIERS:
+            break
     return out
 
 
