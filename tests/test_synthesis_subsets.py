@@ -1,0 +1,159 @@
+"""The paper's models with any subset of their annotations removed are
+proved with synthesis (issue 13), and the unsafe flawed variants are never
+proved, with or without their annotations; two fresh processes give the
+same report.
+
+An annotation is one formula of an ``@invariant(...)``: a loop invariant,
+or one cut of an ODE's chain. The subsets are taken on the elaborated
+model (so annotations inside Definitions count too), by wrapping the
+checker's ``elaborate``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+import sys
+from dataclasses import replace
+
+import pytest
+
+from conftest import ENCODINGS, ROOT
+from drillsmt import checker
+from drillsmt.frontend import ir
+from drillsmt.verdict import Verdict
+
+MODELS = sorted(ENCODINGS.glob("*.kyx"))
+
+
+def _check(path, timeout):
+    from drillsmt.options import Options
+    return checker.check_file(str(path), options=Options(timeout=timeout, search=0, bmc_depth=0,
+                                                         synthesis=True))
+
+
+def _without(model, drop: frozenset):
+    """``model`` without the annotations whose index (in program order) is in ``drop``."""
+    k = 0
+
+    def keep(fs):
+        nonlocal k
+        out = []
+        for f in fs:
+            if k not in drop:
+                out.append(f)
+            k += 1
+        return tuple(out)
+
+    def prog(a):
+        if isinstance(a, ir.Seq):
+            return replace(a, first=prog(a.first), second=prog(a.second))
+        if isinstance(a, ir.Choice):
+            return replace(a, left=prog(a.left), right=prog(a.right))
+        if isinstance(a, ir.Loop):
+            inv = keep(a.invariants)
+            return replace(a, body=prog(a.body), invariants=inv)
+        if isinstance(a, ir.ODE):
+            return replace(a, invariants=keep(a.invariants))
+        if isinstance(a, ir.Dual):
+            return replace(a, program=prog(a.program))
+        return a
+
+    def fml(f):
+        if isinstance(f, (ir.Box, ir.Diamond)):
+            return replace(f, program=prog(f.program), body=fml(f.body))
+        if isinstance(f, ir.Not):
+            return replace(f, arg=fml(f.arg))
+        if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+            return replace(f, left=fml(f.left), right=fml(f.right))
+        if isinstance(f, (ir.Forall, ir.Exists)):
+            return replace(f, body=fml(f.body))
+        return f
+    return replace(model, problem=fml(model.problem))
+
+
+def _count(path) -> int:
+    from drillsmt.frontend.elaborate import elaborate
+    from drillsmt.frontend.parser import parse_archive
+    text = path.read_text()
+    a = parse_archive(text, str(path))
+    [e] = a.in_order()
+    m = elaborate(e, str(path), text, a.shared_definitions)
+    n = [0]
+    _without_counting(m, n)
+    return n[0]
+
+
+def _without_counting(model, n):
+    from drillsmt.frontend.walk import nodes
+    for x in nodes(model.problem):
+        if isinstance(x, (ir.Loop, ir.ODE)):
+            n[0] += len(x.invariants)
+
+
+def _cases():
+    out = []
+    for p in MODELS:
+        n = _count(p)
+        for k in range(1, n + 1):
+            for drop in itertools.combinations(range(n), k):
+                out.append(pytest.param(p, frozenset(drop), marks=pytest.mark.slow,
+                                        id=f"{p.stem}-drop{'-'.join(map(str, drop))}"))
+    return out
+
+
+@pytest.mark.parametrize("path,drop", _cases())
+def test_each_model_with_any_subset_of_its_annotations_removed_is_proved(path, drop,
+                                                                          monkeypatch):
+    real = checker.elaborate
+    monkeypatch.setattr(checker, "elaborate",
+                        lambda *a, **k: _without(real(*a, **k), drop))
+    [r] = _check(path, 10.0)
+    assert r.verdict == Verdict.PROVED, r.message
+
+
+def test_the_subsets_are_of_the_real_annotations():
+    # model 4: the loop invariant and the four cuts of its ODE chain
+    n = _count(ENCODINGS / "4-time-triggered.kyx")
+    assert n == 5
+    assert len([c for c in _cases() if "4-time" in c.id]) == 2 ** 5 - 1
+
+
+FLAWED = sorted((ENCODINGS / "flawed").glob("*.kyx"))
+UNSAFE = [p for p in FLAWED if "Expected: refuted." in " ".join(p.read_text().split())]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", UNSAFE, ids=lambda p: p.stem)
+def test_unsafe_variants_with_any_single_annotation_removed_are_never_proved(path, monkeypatch):
+    n = _count(path)
+    real = checker.elaborate
+    for k in range(n):
+        monkeypatch.setattr(checker, "elaborate",
+                            lambda *a, _k=k, **kw: _without(real(*a, **kw), frozenset({_k})))
+        [r] = _check(path, 5.0)
+        assert r.verdict != Verdict.PROVED, (k, r.notes)
+
+
+SCRIPT = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from drillsmt.checker import check_file
+out = []
+for f in sys.argv[2:]:
+    for r in check_file(f, timeout=10.0, search=0, synthesis=True, ignore_annotations=True):
+        out.append([r.entry, str(r.verdict), [n for n in r.notes if "synthes" in n]])
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_two_fresh_runs_give_the_same_report():
+    files = [str(ENCODINGS / "2-angular-motion.kyx"), str(ENCODINGS / "4-time-triggered.kyx")]
+    runs = [subprocess.run([sys.executable, "-c", SCRIPT, str(ROOT)] + files,
+                           capture_output=True, text=True, check=True).stdout
+            for _ in range(2)]
+    a, b = (json.loads(r) for r in runs)
+    assert a == b
+    assert all(v == "proved" for _, v, _ in a), a
