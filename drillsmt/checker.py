@@ -416,7 +416,9 @@ def solve_all(obligations: List[Obligation], timeout: float, session, pool: Solv
             todo = todo[:max(0, cache.allowance - cache.asked)]
         for (k, q), r in zip(todo, pool.solve([q for _, q in todo], timeout)):
             cache[k] = (q, r)
-        cache.asked += len(todo)
+            # an answer that is not known (a timeout, mostly) cost the
+            # whole time limit: it counts as many
+            cache.asked += 1 if r.status != "unknown" else cache.unknown_cost
         answers = []
         for (_, q), k in zip(work, keys):
             if k not in cache:      # over the budget: not asked, so not known
@@ -437,12 +439,14 @@ def solve_all(obligations: List[Obligation], timeout: float, session, pool: Solv
 class SynthesisCache(dict):
     """Solver answers by ``query_key``, shared by the solve as written and
     the synthesis rounds of one entry; ``allowance``: how many queries the
-    rounds may ask in all (None: no limit), ``asked``: how many they did."""
+    rounds may ask in all (None: no limit), ``asked``: how many they did,
+    an unknown answer counted ``unknown_cost`` times."""
 
     def __init__(self):
         super().__init__()
         self.allowance: Optional[int] = None
         self.asked = 0
+        self.unknown_cost = 10
 
     def valid(self) -> int:
         return sum(1 for _, r in self.values() if r.status == "valid")

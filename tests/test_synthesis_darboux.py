@@ -143,3 +143,25 @@ def test_a_forced_wrong_barrier_never_proves_a_false_formula(monkeypatch):
     f = problem("Real x; Real y;", "x^2 + y^2 <= 1/4 -> [{x' = 1, y' = -y}] x < 1")
     r = _one(f, ignore_annotations=True)
     assert r.verdict != Verdict.PROVED, r.notes
+
+
+# ------------------------------------------------------ the numeric filter
+def test_the_filter_drops_only_what_a_simulated_run_breaks():
+    from drillsmt.frontend.parser import parse_formula
+    from drillsmt.logic.lie import to_sympy
+    from drillsmt.synthesis import sampling
+    field = {"x": -X + Y, "y": -X - Y, "g": sympy.Integer(1)}
+    cands = [parse_formula(s) for s in (
+        "x^2 + y^2 <= old(x)^2 + old(y)^2",      # true: the norm decreases
+        "x^2 + y^2 >= old(x)^2 + old(y)^2 + g - old(g)",   # false along every run
+        "x <= 1/2",                              # true from x^2 + y^2 <= 1/4
+        "x >= old(x)",                           # false on some run
+        "z <= 0")]                               # another symbol: kept
+    ev = frozenset({"x", "y", "g", "old#x", "old#y", "old#g"})
+    ok = sampling.keep(cands, field, "g", True, [parse_formula("x^2 + y^2 <= 1/4")], None,
+                       lambda t: to_sympy(t, ev))
+    assert ok == [True, False, True, False, True]
+    # a precondition about a constant: no filtering at all
+    ok = sampling.keep(cands, field, "g", True, [parse_formula("x^2 + y^2 <= c")], None,
+                       lambda t: to_sympy(t, ev))
+    assert ok == [True] * 5

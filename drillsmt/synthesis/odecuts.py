@@ -222,6 +222,19 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
         for j in ctx.targets:
             if free_symbols(j) & ev:
                 tiers[3].append(ir.Imply(a, j))
+    if ctx.barrier is not None:
+        # drop what a simulated run from the precondition breaks (never the clock's cut)
+        from .sampling import keep
+        ghost = clock not in xs
+        for k, t in enumerate(tiers):
+            head = t[:1] if k == 0 else []
+            rest = t[len(head):]
+            try:
+                ok = keep(rest, field_, clock, ghost, ctx.barrier[0], ode.domain,
+                          lambda e: to_sympy(e, ev | {OLD + x for x in ev}))
+            except Exception:       # the filter is optional
+                ok = [True] * len(rest)
+            tiers[k] = head + [f for f, o in zip(rest, ok) if o]
     out, seen = [], set()
     for t in tiers:
         t = [f for f in _dedup(t) if printer.formula(f) not in seen]
