@@ -155,7 +155,7 @@ def test_braking_along_the_boundary_runs():
 
 @pytest.mark.parametrize("path", sorted(ENCODINGS.glob("*.kyx")), ids=lambda p: p.name)
 def test_the_four_models_pass_sanity(path):
-    [r] = check_file(str(path))
+    r = check_file(str(path))[0]     # model 5: its first entry is the model
     assert str(r.verdict) == "proved"
     assert not r.sanity.vacuous
     assert r.sanity.tests == r.sanity.tests_ok > 0
@@ -225,7 +225,7 @@ def test_flag_in_verdict_line_json_and_report(tmp_path, capsys):
     sa = doc["results"][0]["sanity"]
     assert sa["vacuous"] is True and len(sa["flags"]) == 1 and "?x < 0" in sa["flags"][0]
     assert {i["check"]: i["status"] for i in sa["items"]}["test"] == "vacuous"
-    cli.main(["check", str(f), "--report", str(tmp_path / "out")])
+    cli.main(["check", str(f), "--report", str(tmp_path / "out"), "-v"])
     out = capsys.readouterr().out
     [line] = [ln for ln in out.splitlines() if "verdict:" in ln]
     assert "PROVED" in line and "VACUOUS" in line

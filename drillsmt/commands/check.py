@@ -1,5 +1,10 @@
 """``python -m drillsmt check all | PATH...``: prove the entries of .kyx
-archives and print a verdict per entry (``--json``: one JSON document).
+archives and print a verdict per entry: one line each and a summary by
+default, the obligation tables with ``-v``, the summary alone with ``-q``
+(``--json``: one JSON document; ``--junit FILE``: JUnit XML as well, see
+``drillsmt.junit``). On a terminal a progress bar runs over the files
+(``drillsmt.progress``). ``--max-seconds S`` bounds the whole run: what is
+not decided by then is unknown (reason: budget), exit 3.
 
 ``--report DIR`` also writes, for every entry that is not proved, a Markdown
 report DIR/<file-stem>--<entry>.md with PNG plots of the replayed run next
@@ -9,11 +14,18 @@ verdict). ``--certificate FILE`` writes the obligations of every proved
 entry as one SMT-LIB script for any solver to re-check
 (``drillsmt.certificate``).
 
-Exit codes: 0 every entry proved; 1 some entry refuted or unproved; 2 usage
-error, a file that could not be read, a report folder or certificate file
-that cannot be written, or ``--solver S`` with S not installed
+``--expect`` (implied by ``all``) judges each entry by the verdict its
+Description states (``Expected: refuted.`` or ``Expected: unproved.``, the
+convention of encodings/flawed; otherwise ``proved``): an entry that gets
+its stated verdict counts as passing for the exit code, one that gets a
+better or worse one as failing. The verdicts printed and written stay the
+checker's own.
+
+Exit codes: 0 every entry proved (with ``--expect``: got its stated verdict); 1 some entry refuted or unproved; 2 usage
+error, a file that could not be read, a report folder, certificate or
+JUnit file that cannot be written, or ``--solver S`` with S not installed
 (``portfolio`` goes on without it); 3 otherwise (unknown or unsupported,
-none refuted); 130 interrupted (the entries decided before are still
+none refuted; a spent ``--max-seconds`` among them); 130 interrupted (the entries decided before are still
 printed).
 
 What it must never do: decide a verdict. The checker decides; this module
@@ -24,10 +36,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 
 from .. import options as opts
+from .. import progress
 from . import common
 
 
@@ -38,7 +52,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON document")
     c.add_argument("--timeout", type=float, default=opts.DEFAULT_TIMEOUT, metavar="SECONDS",
                    help="solver time limit per obligation (default 10)")
-    c.add_argument("-v", "--verbose", action="store_true", help="do not shorten branch names")
+    c.add_argument("-v", "--verbose", action="count", default=0,
+                   help="per entry its obligation table, notes, sanity and counterexample "
+                        "(-vv: and do not shorten branch names)")
+    c.add_argument("-q", "--quiet", action="store_true",
+                   help="print only the summary line")
+    c.add_argument("--junit", metavar="FILE",
+                   help="also write the verdicts as JUnit XML (one testcase per entry) for CI")
+    c.add_argument("--expect", action="store_true",
+                   help="judge each entry by the verdict its Description states "
+                        "('Expected: refuted.'); implied by 'all'")
+    progress.add_argument(c)
     c.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
                    help="solve obligations in N worker processes (default 1; 0: one per core)")
     c.add_argument("--search", type=float, default=opts.SEARCH_SECONDS, metavar="SECONDS",
@@ -72,7 +96,8 @@ def options_of(args) -> opts.Options:
                         memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
-                        report_dir=args.report, certificate=args.certificate)
+                        report_dir=args.report, certificate=args.certificate,
+                        deadline=progress.Budget(args.max_seconds).deadline)
 
 
 def _usage(args):
@@ -87,6 +112,10 @@ def _usage(args):
         return "--bmc must be 0 or more"
     if args.memory < 0:
         return "--memory must be 0 or more"
+    if args.max_seconds < 0:
+        return "--max-seconds must be 0 or more"
+    if args.quiet and args.verbose:
+        return "-q and -v exclude each other"
     return None
 
 
@@ -107,6 +136,12 @@ def run(args) -> int:
             certificate.prepare(args.certificate)
         except certificate.CertificateError as e:
             return common.error(e)
+    if args.junit is not None:
+        from .. import junit
+        try:
+            junit.prepare(args.junit)
+        except junit.JUnitError as e:
+            return common.error(e)
     if args.solver != "portfolio" and solvers.missing(args.solver):
         return common.error(f"solver {args.solver}: {solvers.missing(args.solver)}")
     if args.solver == "portfolio":
@@ -114,16 +149,25 @@ def run(args) -> int:
             if solvers.missing(n):
                 print(f"drillsmt: portfolio without {n}: {solvers.missing(n)}", file=sys.stderr)
     options = options_of(args)
+    args.expect = args.expect or "all" in args.paths
     t0 = time.perf_counter()
     results = []
+    files = common.paths(args.paths)
+    bar = progress.Progress(len(files), "check", progress.shown(args.json))
     try:
-        with checker.SolverPool.of(options) as pool:
-            for path in common.paths(args.paths):
+        with checker.SolverPool.of(options) as pool, bar:
+            for path in files:
+                bar.status(os.path.basename(path))
                 file_results = checker.check_file(path, options=options, pool=pool)
                 results += file_results
-                if not args.json:
-                    for r in file_results:
-                        print(report.entry_text(r, args.verbose), flush=True)
+                bar.step()
+                if not args.json and not args.quiet:
+                    stated = _stated(path) if args.expect else {}
+                    for k in range(len(results) - len(file_results), len(results)):
+                        line = _entry(results[k], args, results[:k + 1])
+                        if stated.get(results[k].entry) == results[k].verdict:
+                            line += f"  [{results[k].verdict} as its Description states]"
+                        bar.print(line)
     except KeyboardInterrupt:
         # what was decided before the interrupt, then the documented code
         if args.json:
@@ -152,14 +196,85 @@ def run(args) -> int:
             return common.error(e)
         except RecursionError:
             return common.error("a model is nested too deeply to write its certificate")
-        if not args.json:
+        if not args.json and not args.quiet:
             print(f"certificate: {args.certificate} ({certified} obligations)")
+    wall = time.perf_counter() - t0
+    if args.junit is not None:
+        from .. import junit
+        try:
+            junit.write_junit(results, wall, args.junit)
+        except junit.JUnitError as e:
+            return common.error(e)
+    undecided = sum(1 for r in results if _budget(r))
+    if undecided:
+        print(f"drillsmt: --max-seconds {args.max_seconds:g} spent: {undecided} "
+              f"entr{'y' if undecided == 1 else 'ies'} unknown (reason: budget)", file=sys.stderr)
     if args.json:
         print(report.results_json(results))
+    elif args.quiet:
+        print(report.summary_text(results, wall))
     else:
-        print(report.summary_text(results, time.perf_counter() - t0))
+        print(report.summary_text(results, wall))
+        if args.junit is not None:
+            print(f"junit: {args.junit}")
         if written is not None:
             pages = sum(1 for w in written if w.endswith(".md")) - 1
             print(f"report: {os.path.join(args.report, 'index.md')} "
                   f"({pages} entry report{'s' if pages != 1 else ''})")
-    return exit_code(r.verdict for r in results)
+    if not args.expect:
+        return exit_code(r.verdict for r in results)
+    return exit_code(_judged(r, _stated(r.file)) for r in results)
+
+
+_EXPECTED = re.compile(r"\bExpected:\s*(proved|refuted|unproved)\.", re.I)
+
+
+def _stated(path: str) -> dict:
+    """Entry name -> the verdict its Description states, for the entries of
+    ``path`` that state one (``Expected: refuted.``); {} for a file that
+    cannot be read (its entries were reported as errors already)."""
+    from ..frontend.parser import parse_archive
+    from ..checker import read_text
+    from ..verdict import Verdict
+    try:
+        archive = parse_archive(read_text(path), path, recover=True)
+    except Exception:        # noqa: BLE001 - only the expectation is lost
+        return {}
+    out = {}
+    for e in archive.entries:
+        m = _EXPECTED.search(getattr(e, "description", "") or "")
+        if m:
+            out[e.name] = Verdict[m.group(1).upper()]
+    return out
+
+
+def _judged(r, stated: dict):
+    """The verdict that counts for the exit code under ``--expect``: the
+    stated one met counts as proved, a stated refutation or failure that
+    did not happen as unproved (a model believed unsafe that is not refuted
+    is news), entries stating nothing as they are."""
+    want = stated.get(r.entry)
+    if want is None or want == r.verdict.PROVED:
+        return r.verdict
+    if r.verdict == want:
+        return r.verdict.PROVED
+    if r.verdict in (r.verdict.ERROR, r.verdict.UNKNOWN, r.verdict.UNSUPPORTED):
+        return r.verdict
+    return r.verdict.UNPROVED
+
+
+def _budget(r) -> bool:
+    """Was ``r`` left undecided by ``--max-seconds``?"""
+    return r.verdict == r.verdict.UNKNOWN and r.message.endswith(
+        (f": {progress.BUDGET}", f"{progress.BUDGET} (not checked)"))
+
+
+def _entry(r, args, so_far) -> str:
+    """An entry as printed: one line (default), or its tables (-v, -vv)."""
+    from .. import report
+    if args.verbose:
+        return report.entry_text(r, args.verbose > 1)
+    page = None
+    if args.report is not None and r.verdict != r.verdict.PROVED:
+        page = os.path.join(args.report, report.report_names(so_far)[-1] + ".md")
+    return report.entry_line(r, page)
