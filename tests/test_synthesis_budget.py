@@ -97,8 +97,9 @@ def test_an_entry_synthesis_cannot_prove_stays_within_its_query_budget(monkeypat
 
 def test_the_budget_grows_with_what_is_left_and_is_capped():
     b = synthesis.query_budget
-    assert b(1, 10_000) < b(5, 10_000) < b(50, 10_000)
+    assert b(1, 10_000) < b(5, 10_000) < b(15, 10_000)
     assert b(10_000, 100) == 100
+    assert b(10_000, 10_000) == synthesis.MAX_QUERIES
 
 
 def test_nullspace_is_exact_and_guarded():

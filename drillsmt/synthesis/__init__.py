@@ -38,7 +38,8 @@ from . import loops, odecuts, tactics
 
 MAX_ROUNDS = 6          # Houdini rounds per entry
 BASE_QUERIES = 60       # new solver queries per entry: a base ...
-QUERIES_PER_GOAL = 30   # ... and this many per obligation left unproved as written
+QUERIES_PER_GOAL = 30   # ... and this many per obligation left unproved as written,
+MAX_QUERIES = 600       # ... at most (model 4 without annotations needs about 320)
 MAX_CUTS = 40           # candidates per ODE
 CLOCK = "t__syn"        # the clock ghost's name (the rules refuse it if taken)
 # what each tier of odecuts.propose holds
@@ -51,7 +52,7 @@ def query_budget(left: int, cap: int) -> int:
     counted budget (the same on any machine) that grows with the
     obligations left unproved as written, at most ``cap``. An entry whose
     proposals all fail stops here instead of timing out round after round."""
-    return min(cap, BASE_QUERIES + QUERIES_PER_GOAL * max(1, left))
+    return min(cap, MAX_QUERIES, BASE_QUERIES + QUERIES_PER_GOAL * max(1, left))
 
 
 def strip_annotations(model):
