@@ -19,10 +19,19 @@ it can never make an entry ``proved``. This module must never decide a
 verdict, call a solver, or hand the rules anything but formulas.
 
 Houdini: a chain starts with every candidate; after each round the checker
-reports which cuts failed on which branch (``refine``), those are dropped
-there, and the round is repeated until the entry is proved, nothing
-changes, or the round limit (``MAX_ROUNDS``, deterministic; a time cap per
-entry only guards against pathological cases) is reached. Candidate order
+reports which cuts failed on which branch (``refine``: a cut fails when its
+dI init fails or every alternative after it, dI and dbx, does), those are
+dropped there, and the round is repeated until the entry is proved,
+nothing changes, or the round limit (``MAX_ROUNDS``) is reached. A round
+that proves nothing new goes to the next tier of candidates at once
+(dropping more cuts only weakens the hypotheses). Failure is cheap: the
+checker caches answers up to a renaming of the symbols, and an entry may
+ask ``query_budget`` new queries (an unknown answer counted ten times),
+which grows with the obligations left unproved as written; the time cap
+per entry only guards against pathological cases. Candidates come from
+``odecuts`` (time, first integrals, ``darboux`` polynomials, bounds,
+``barrier`` certificates, event surfaces, targets), filtered by simulated
+runs (``sampling``) where the Problem is ``pre -> [ode] post``. Candidate order
 is fixed (the program's order, then sorted names), so two runs propose the
 same chains.
 """
