@@ -88,7 +88,10 @@ def run_folder(folder: str, files, mode: str, timeout: float, search: float,
     with checker.SolverPool.of(options) as pool, checker._deep_inputs():
         for f, text, archive, e in _entries(files, every):
             r = _check(f, text, archive, e, options, pool)
-            valid = expect.get(os.path.basename(f), "valid") == "valid"
+            # a file's status from SOURCES.md; an entry that says
+            # "Expected: refuted." (the encodings' converse) is not valid
+            valid = expect.get(os.path.basename(f), "valid") == "valid" and \
+                "Expected: refuted." not in " ".join(getattr(e, "description", "").split())
             tech = [n.split(": ", 1)[1] for n in r.notes
                     if n.startswith("synthesis techniques: ")]
             if log is not None:
