@@ -24,7 +24,8 @@ from drillsmt import checker
 from drillsmt.frontend import ir
 from drillsmt.verdict import Verdict
 
-MODELS = sorted(ENCODINGS.glob("*.kyx"))
+# the paper's four models (one entry each; model 5 has its own lemma and converse)
+MODELS = [p for p in sorted(ENCODINGS.glob("*.kyx")) if p.name[:2] in ("1-", "2-", "3-", "4-")]
 
 
 def _check(path, timeout):
