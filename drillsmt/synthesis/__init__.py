@@ -46,7 +46,7 @@ from ..frontend.walk import conj, conjuncts, free_symbols, nodes
 from . import loops, odecuts, tactics
 
 MAX_ROUNDS = 6          # Houdini rounds per entry
-BASE_QUERIES = 60       # new solver queries per entry: a base ...
+BASE_QUERIES = 150     # new solver queries per entry: a base ...
 QUERIES_PER_GOAL = 30   # ... and this many per obligation left unproved as written,
 MAX_QUERIES = 600       # ... at most (model 4 without annotations needs about 320)
 MAX_CUTS = 40           # candidates per ODE
