@@ -32,7 +32,9 @@ def test_json_document_shape():
     code, out, _ = run("check", "all", "--json")
     assert code == 0                  # model 5's converse is refuted, as its Description states
     doc = json.loads(out)
-    assert len(doc["results"]) == 7
+    from drillsmt.frontend.parser import count_entries
+    assert len(doc["results"]) == sum(count_entries(f.read_text())[1]
+                                      for f in (ROOT / "encodings").glob("*.kyx"))
     for r in doc["results"]:
         assert set(r) >= {"file", "entry", "verdict", "seconds", "message", "obligations",
                           "counterexample"}
@@ -76,7 +78,7 @@ def test_unproved_exit_code(tmp_path):
 
 def test_unsupported_exit_code(tmp_path):
     f = write(tmp_path, "d.kyx", 'ArchiveEntry "d"\nProgramVariables Real x; End.\n'
-              'Problem <x := 1;>x = 1 End.\nEnd.\n')
+              'Problem x = 0 -> [{x := x + 1;}*]<{x := x + 1;}*>x >= 3 End.\nEnd.\n')
     code, out, _ = run("check", f)
     assert code == 3 and "UNSUPPORTED" in out and "diamond" in out
 
@@ -121,3 +123,13 @@ def test_usage_errors_exit_2():
     assert run("check")[0] == 2
     assert run("check", "all", "--timeout", "0")[0] == 2
     assert run("frobnicate")[0] == 2
+
+
+def test_a_closed_pipe_after_the_entries_is_quiet():
+    # the summary line is printed after the entries: a reader that is gone
+    # by then must not see a traceback (racy without the fix: three tries)
+    for _ in range(3):
+        p = subprocess.run(f"{sys.executable} -m drillsmt check encodings/1-basic-motion.kyx "
+                           "-q | true", shell=True, cwd=ROOT,
+                           capture_output=True, text=True, timeout=300)
+        assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr

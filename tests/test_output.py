@@ -21,7 +21,7 @@ REFUTED = ('ArchiveEntry "r"\nProgramVariables Real x; End.\n'
 PROVED = ('ArchiveEntry "p"\nProgramVariables Real x; End.\n'
           'Problem x >= 0 -> [x := x + 1;]x >= 0 End.\nEnd.\n')
 UNSUPPORTED = ('ArchiveEntry "d"\nProgramVariables Real x; End.\n'
-               'Problem <x := 1;>x = 1 End.\nEnd.\n')
+               'Problem [?([x := 1;]x = 1); x := 2;]x = 2 End.\nEnd.\n')   # a modality in a test
 
 
 def check(capsys, *args):
@@ -152,7 +152,7 @@ def test_junit_one_testcase_per_entry(capsys, files, tmp_path):
     x = Fraction(line.split("=")[1].split()[0])
     assert 0 <= x < Fraction(1, 3)
     [e] = list(cases[(str(files["d.kyx"]), "d")])
-    assert e.tag == "error" and e.get("type") == "unsupported" and "diamond" in e.text
+    assert e.tag == "error" and e.get("type") == "unsupported" and "modality inside a test" in e.text
     [e] = list(cases[(str(files["bad.kyx"]), str(files["bad.kyx"]))])
     assert e.tag == "error" and e.get("type") == "error" and ":1:" in e.get("message")
 
@@ -160,7 +160,8 @@ def test_junit_one_testcase_per_entry(capsys, files, tmp_path):
 def test_junit_escapes_what_xml_cannot_hold(tmp_path):
     from drillsmt import junit
     from drillsmt.verdict import EntryResult
-    r = EntryResult('a<&>"\x01.kyx', "e]]>\x1b", Verdict.UNPROVED, 0.5, "unproved: x < 0 & \x00")
+    r = EntryResult(file='a<&>"\x01.kyx', entry="e]]>\x1b", verdict=Verdict.UNPROVED, seconds=0.5,
+                    message="unproved: x < 0 & \x00")
     root = ET.fromstring(junit.junit_xml([r], 0.5).encode())
     [c] = root.iter("testcase")
     assert c.get("classname").startswith('a<&>"') and c.find("failure") is not None
@@ -204,3 +205,19 @@ def test_max_seconds_on_check_exits_3_with_reason_budget(capsys):
     with pytest.raises(SystemExit) as e:
         check(capsys, "all", "--max-seconds", "-1")
     assert e.value.code == 2
+
+
+@pytest.mark.slow
+def test_a_budget_spent_inside_an_entry_leaves_it_unknown_not_unproved():
+    # proved only by synthesis (about 13 s here): a budget of 2 s cuts it
+    # short, and what the first phase said (an invalid obligation) must
+    # not come out as "unproved", let alone "proved"
+    f = str(ENCODINGS / "flawed" / "3-invariant-without-stopping-condition.kyx")
+    o = opts.Options(synthesis=True, deadline=time.monotonic() + 2.0)
+    t0 = time.monotonic()
+    [r] = checker.check_file(f, options=o)
+    assert r.verdict == Verdict.UNKNOWN, r.message
+    assert r.message.startswith("unknown: budget"), r.message
+    assert time.monotonic() - t0 < 2.0 + 20        # the entry stopped near the deadline
+    from drillsmt import report
+    assert "unknown: budget" in report.entry_line(r)

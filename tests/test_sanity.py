@@ -153,7 +153,10 @@ def test_braking_along_the_boundary_runs():
     assert o.status == "ok", o
 
 
-@pytest.mark.parametrize("path", sorted(ENCODINGS.glob("*.kyx")), ids=lambda p: p.name)
+# model 6 is a diamond proved by a witness from its assumptions (not
+# vacuous by construction; the box sanity checks do not apply)
+@pytest.mark.parametrize("path", [p for p in sorted(ENCODINGS.glob("*.kyx"))
+                                  if p.name != "6-reach-near-d.kyx"], ids=lambda p: p.name)
 def test_the_four_models_pass_sanity(path):
     r = check_file(str(path))[0]     # model 5: its first entry is the model
     assert str(r.verdict) == "proved"
@@ -268,3 +271,28 @@ def test_the_vacuous_mutant_of_model_4_is_flagged(tmp_path):
     assert str(r.verdict) == "proved" and r.sanity.vacuous
     [o] = items(r, status="vacuous")
     assert o.check == "ode" and "t' = 1" in o.what and "false at every start" in o.explanation
+
+
+@pytest.mark.parametrize("name", ["1-basic-motion.kyx", "2-angular-motion.kyx",
+                                  "3-friction.kyx"])
+def test_batched_first_questions_give_the_items_and_counts_of_one_by_one(name, monkeypatch):
+    """The first question of every ODE goes to the solver processes in one
+    batch (``_Asker.prefetch``): the items, counts and queries are those of
+    asking one by one, with fewer round trips."""
+    from dataclasses import replace
+    from drillsmt.backends import worker
+    calls = []
+    real = worker.Pool.run
+
+    def run(self, items, width=None):
+        if items and items[0][0] == "satisfiable":
+            calls.append(len(items))
+        return real(self, items, width)
+    monkeypatch.setattr(worker.Pool, "run", run)
+    [batched] = check_file(str(ENCODINGS / name))
+    trips = list(calls)
+    calls.clear()
+    monkeypatch.setattr(sanity._Asker, "prefetch", lambda self, questions: None)
+    [alone] = check_file(str(ENCODINGS / name))
+    assert replace(batched.sanity, seconds=0) == replace(alone.sanity, seconds=0)
+    assert max(trips) == 2 and len(trips) < len(calls), (trips, calls)

@@ -25,8 +25,8 @@ Exit codes: 0 every entry proved (with ``--expect``: got its stated verdict); 1 
 error, a file that could not be read, a report folder, certificate or
 JUnit file that cannot be written, or ``--solver S`` with S not installed
 (``portfolio`` goes on without it); 3 otherwise (unknown or unsupported,
-none refuted; a spent ``--max-seconds`` among them); 130 interrupted (the entries decided before are still
-printed).
+none refuted; a spent ``--max-seconds`` among them); 130 interrupted (the
+entries decided before are still printed).
 
 What it must never do: decide a verdict. The checker decides; this module
 builds the run's ``Options``, prints and writes what the checker returned.
@@ -75,8 +75,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="bounded model checking depth on entries not proved "
                         f"(default {opts.BMC_DEPTH}; 0: none)")
     c.add_argument("--solver", choices=opts.SOLVER_CHOICES, default="z3",
-                   help="who decides the obligations (portfolio: all available ones, "
-                        "every disagreement an error; default z3)")
+                   help="who decides the obligations (portfolio: all available ones, the "
+                        "first definitive answer wins; default z3)")
+    c.add_argument("--cross-check", action="store_true",
+                   help="with --solver portfolio: wait for every solver, every disagreement "
+                        "an error")
     c.add_argument("--memory", type=int, default=0, metavar="MB",
                    help="memory bound per solver process in MB (default: none)")
     c.add_argument("--no-synthesis", action="store_true",
@@ -89,15 +92,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return c
 
 
-def options_of(args) -> opts.Options:
-    """The run's options from the parsed arguments (already validated)."""
+def options_of(args, budget: "progress.Budget | None" = None) -> opts.Options:
+    """The run's options from the parsed arguments (already validated);
+    ``budget``: the run's --max-seconds, started when the command started
+    (default: now)."""
     return opts.Options(timeout=args.timeout, search=args.search, bmc_depth=args.bmc,
                         explain=args.report is not None, solver=args.solver,
+                        cross_check=args.cross_check,
                         memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
                         report_dir=args.report, certificate=args.certificate,
-                        deadline=progress.Budget(args.max_seconds).deadline)
+                        deadline=(budget or progress.Budget(args.max_seconds)).deadline)
 
 
 def _usage(args):
@@ -112,6 +118,8 @@ def _usage(args):
         return "--bmc must be 0 or more"
     if args.memory < 0:
         return "--memory must be 0 or more"
+    if args.cross_check and args.solver != "portfolio":
+        return "--cross-check needs --solver portfolio"
     if args.max_seconds < 0:
         return "--max-seconds must be 0 or more"
     if args.quiet and args.verbose:
@@ -120,6 +128,7 @@ def _usage(args):
 
 
 def run(args) -> int:
+    budget = progress.Budget(args.max_seconds)     # the whole command, imports included
     from .. import certificate, checker, report
     from ..backends import solvers
     from ..results import exit_code
@@ -148,8 +157,14 @@ def run(args) -> int:
         for n in solvers.NAMES:
             if solvers.missing(n):
                 print(f"drillsmt: portfolio without {n}: {solvers.missing(n)}", file=sys.stderr)
-    options = options_of(args)
+    options = options_of(args, budget)
     args.expect = args.expect or "all" in args.paths
+    stated_of: dict = {}         # file -> its stated verdicts, read once
+
+    def stated(path):
+        if path not in stated_of:
+            stated_of[path] = _stated(path)
+        return stated_of[path]
     t0 = time.perf_counter()
     results = []
     files = common.paths(args.paths)
@@ -162,10 +177,10 @@ def run(args) -> int:
                 results += file_results
                 bar.step()
                 if not args.json and not args.quiet:
-                    stated = _stated(path) if args.expect else {}
+                    says = stated(path) if args.expect else {}
                     for k in range(len(results) - len(file_results), len(results)):
                         line = _entry(results[k], args, results[:k + 1])
-                        if stated.get(results[k].entry) == results[k].verdict:
+                        if says.get(results[k].entry) == results[k].verdict:
                             line += f"  [{results[k].verdict} as its Description states]"
                         bar.print(line)
     except KeyboardInterrupt:
@@ -202,7 +217,9 @@ def run(args) -> int:
     if args.junit is not None:
         from .. import junit
         try:
-            junit.write_junit(results, wall, args.junit)
+            junit.write_junit(results, wall, args.junit,
+                              [_judged(r, stated(r.file)) for r in results]
+                              if args.expect else None)
         except junit.JUnitError as e:
             return common.error(e)
     undecided = sum(1 for r in results if _budget(r))
@@ -223,7 +240,7 @@ def run(args) -> int:
                   f"({pages} entry report{'s' if pages != 1 else ''})")
     if not args.expect:
         return exit_code(r.verdict for r in results)
-    return exit_code(_judged(r, _stated(r.file)) for r in results)
+    return exit_code(_judged(r, stated(r.file)) for r in results)
 
 
 _EXPECTED = re.compile(r"\bExpected:\s*(proved|refuted|unproved)\.", re.I)
@@ -265,8 +282,9 @@ def _judged(r, stated: dict):
 
 def _budget(r) -> bool:
     """Was ``r`` left undecided by ``--max-seconds``?"""
-    return r.verdict == r.verdict.UNKNOWN and r.message.endswith(
-        (f": {progress.BUDGET}", f"{progress.BUDGET} (not checked)"))
+    return r.verdict == r.verdict.UNKNOWN and (
+        r.message.endswith(f": {progress.BUDGET}")
+        or r.message.startswith(f"unknown: {progress.BUDGET} ("))
 
 
 def _entry(r, args, so_far) -> str:
