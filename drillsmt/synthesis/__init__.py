@@ -19,10 +19,19 @@ it can never make an entry ``proved``. This module must never decide a
 verdict, call a solver, or hand the rules anything but formulas.
 
 Houdini: a chain starts with every candidate; after each round the checker
-reports which cuts failed on which branch (``refine``), those are dropped
-there, and the round is repeated until the entry is proved, nothing
-changes, or the round limit (``MAX_ROUNDS``, deterministic; a time cap per
-entry only guards against pathological cases) is reached. Candidate order
+reports which cuts failed on which branch (``refine``: a cut fails when its
+dI init fails or every alternative after it, dI and dbx, does), those are
+dropped there, and the round is repeated until the entry is proved,
+nothing changes, or the round limit (``MAX_ROUNDS``) is reached. A round
+that proves nothing new goes to the next tier of candidates at once
+(dropping more cuts only weakens the hypotheses). Failure is cheap: the
+checker caches answers up to a renaming of the symbols, and an entry may
+ask ``query_budget`` new queries (an unknown answer counted ten times),
+which grows with the obligations left unproved as written; the time cap
+per entry only guards against pathological cases. Candidates come from
+``odecuts`` (time, first integrals, ``darboux`` polynomials, bounds,
+``barrier`` certificates, event surfaces, targets), filtered by simulated
+runs (``sampling``) where the Problem is ``pre -> [ode] post``. Candidate order
 is fixed (the program's order, then sorted names), so two runs propose the
 same chains.
 """
@@ -37,11 +46,22 @@ from ..frontend.walk import conj, conjuncts, free_symbols, nodes
 from . import loops, odecuts, tactics
 
 MAX_ROUNDS = 6          # Houdini rounds per entry
+BASE_QUERIES = 150     # new solver queries per entry: a base ...
+QUERIES_PER_GOAL = 30   # ... and this many per obligation left unproved as written,
+MAX_QUERIES = 600       # ... at most (model 4 without annotations needs about 320)
 MAX_CUTS = 40           # candidates per ODE
 CLOCK = "t__syn"        # the clock ghost's name (the rules refuse it if taken)
 # what each tier of odecuts.propose holds
 TECHNIQUES = ("first integrals or hinted cuts", "bound cuts in time",
               "event surfaces and targets", "guarded targets")
+
+
+def query_budget(left: int, cap: int) -> int:
+    """How many new solver queries the rounds of one entry may ask: a
+    counted budget (the same on any machine) that grows with the
+    obligations left unproved as written, at most ``cap``. An entry whose
+    proposals all fail stops here instead of timing out round after round."""
+    return min(cap, MAX_QUERIES, BASE_QUERIES + QUERIES_PER_GOAL * max(1, left))
 
 
 def strip_annotations(model):
@@ -90,6 +110,7 @@ class Synthesizer:
         self.hints = tactics.hints(model, shared_definitions, text)
         self._cands: Dict[int, tuple] = {}          # ODE id -> (ODE, clock, ghost?, cuts)
         self._alive: Dict[tuple, Tuple[int, ...]] = {}   # (ODE id, path) -> cut indices
+        self._offered: Dict[tuple, Tuple[int, ...]] = {}  # ... -> the chain last offered
         self._loops: Dict[int, tuple] = {}
         self.tier = 0                                # the candidate tiers offered so far
         self._how: Dict[str, list] = {}              # label -> techniques
@@ -104,7 +125,11 @@ class Synthesizer:
             if ghost:
                 clock = CLOCK
             # the cuts written on this ODE come first: untrusted like the rest
-            ctx = self.facts.context(a, list(a.invariants) + self.hints.cuts)
+            # as separate cuts of the chain, conjunct by conjunct: each is
+            # then proved with the ones before it (a conjunction written as
+            # one cut is proved by dI/dbx without any of its parts)
+            ctx = self.facts.context(a, [c for j in list(a.invariants) + self.hints.cuts
+                                         for c in conjuncts(j)])
             try:
                 tiers = odecuts.propose(a, clock, ctx)
             except Exception:        # a proposer bug loses its proposals, nothing else
@@ -114,7 +139,9 @@ class Synthesizer:
                 for c in t[:max(0, MAX_CUTS - len(cuts))]:
                     cuts.append(c)
                     tier_of.append(k)
-            hit = self._cands[id(a)] = (a, clock, ghost, tuple(cuts), tuple(tier_of))
+            tags = tuple(ctx.tags.get(printer.formula(c), TECHNIQUES[min(k, len(TECHNIQUES) - 1)])
+                         for c, k in zip(cuts, tier_of))
+            hit = self._cands[id(a)] = (a, clock, ghost, tuple(cuts), tuple(tier_of), tags)
         return hit
 
     def escalate(self) -> bool:
@@ -132,7 +159,7 @@ class Synthesizer:
     def ode_chains(self, a: ir.ODE, path) -> list:
         """[(key, label, cuts, clock ghost or None)] for this ODE on this
         branch: the chain of the candidates still alive there."""
-        _, clock, ghost, cuts, tier_of = self._candidates(a)
+        _, clock, ghost, cuts, tier_of, tags = self._candidates(a)
         if not cuts:
             return []
         alive = self._alive.setdefault(
@@ -146,11 +173,14 @@ class Synthesizer:
                 alive = tuple(rest)
         if not alive:
             return []
+        # what is offered, by position in the chain: ``refine`` reads the
+        # failures by that position (the ghost's own cut may be left out)
+        self._offered[(id(a), path)] = alive
         chain = tuple(cuts[i] for i in alive)
         uses_clock = ghost and any(clock in free_symbols(c) for c in chain)
         g = clock if uses_clock else None
         label = "synthesised " + kyx(chain, g)
-        self._how[label] = sorted({TECHNIQUES[tier_of[i]] for i in alive})
+        self._how[label] = sorted({tags[i] for i in alive if i != 0 or not ghost})
         return [(alive, label, chain, g)]
 
     def techniques(self, labels) -> list:
@@ -168,10 +198,11 @@ class Synthesizer:
         for ode_id, path, k in failed:
             by_key.setdefault((ode_id, path), set()).add(k)
         for key, ks in by_key.items():
-            alive = self._alive.get(key)
-            if alive is None:
+            alive, offered = self._alive.get(key), self._offered.get(key)
+            if alive is None or offered is None:
                 continue
-            keep = tuple(i for j, i in enumerate(alive) if j not in ks)
+            gone = {offered[j] for j in ks if j < len(offered)}
+            keep = tuple(i for i in alive if i not in gone)
             if keep != alive:
                 self._alive[key] = keep
                 changed = True
@@ -238,7 +269,19 @@ class _Facts:
                 if case not in guards and not (free_symbols(case) & ev) and \
                         not isinstance(case, ir.TrueF):
                     guards.append(case)
-        return odecuts.Context(signs, targets, guards[:6], list(hint_cuts))
+        return odecuts.Context(signs, targets, guards[:6], list(hint_cuts),
+                               self._barrier_problem(a))
+
+    def _barrier_problem(self, a: ir.ODE):
+        """(precondition conjuncts, postcondition) when the Problem is
+        ``pre -> [a] post`` with ``a`` its whole program."""
+        f = self.model.problem
+        while isinstance(f, (ir.Imply, ir.Forall)):
+            f = f.body if isinstance(f, ir.Forall) else f.right
+        if isinstance(f, ir.Box) and f.program is a and \
+                not any(isinstance(n, (ir.Box, ir.Diamond)) for n in nodes(f.body)):
+            return (list(self.pre), f.body)
+        return None
 
 
 def _cases(f: ir.Formula) -> list:

@@ -53,6 +53,11 @@ class Context:
     targets: List[ir.Formula] = field(default_factory=list)
     guards: List[ir.Formula] = field(default_factory=list)
     hints: List[ir.Formula] = field(default_factory=list)  # from the Tactic text
+    # the precondition and postcondition when the Problem is ``pre -> [ode] post``
+    # (for barrier certificates), else None
+    barrier: Optional[tuple] = None
+    # filled by ``propose``: candidate (as .kyx text) -> the technique that proposed it
+    tags: Dict[str, str] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------ signs
@@ -194,17 +199,42 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
         if v == 0:
             signs.setdefault(OLD + x, NONPOS)
     g = ir.Var(clock)
+
+    def tag(fs, how):
+        for f in fs:
+            ctx.tags.setdefault(printer.formula(f), how)
+        return fs
     tiers: List[List[ir.Formula]] = [[ir.Cmp(">=", g, ir.Old(g))], [], [], []]
     tiers[0] += [f for f in ctx.hints if free_symbols(f) & ev]
     tiers[0] += _first_integrals(field_, clock, ev)
     tiers[0] += _polynomial_integrals(field_, clock, ev)
-    tiers[1] += _bounds(field_, clock, ev, signs, static_lo, static_hi)
+    tag(tiers[0], "first integrals or hinted cuts")
+    tiers[0] += tag(_darboux_cuts(field_, clock, ev, dom + list(ctx.targets) + list(ctx.hints)),
+                    "Darboux polynomials")
+    tiers[1] += tag(_bounds(field_, clock, ev, signs, static_lo, static_hi),
+                    "bound cuts in time")
+    if ctx.barrier is not None:
+        tiers[1] += tag(_barriers(field_, clock, ev, ctx.barrier, ode.domain),
+                        "barrier certificates (LP)")
     tiers[2] += _surfaces(dom, ev)
     tiers[2] += [j for j in ctx.targets if free_symbols(j) & ev]
     for a in ctx.guards:
         for j in ctx.targets:
             if free_symbols(j) & ev:
                 tiers[3].append(ir.Imply(a, j))
+    if ctx.barrier is not None:
+        # drop what a simulated run from the precondition breaks (never the clock's cut)
+        from .sampling import keep
+        ghost = clock not in xs
+        for k, t in enumerate(tiers):
+            head = t[:1] if k == 0 else []
+            rest = t[len(head):]
+            try:
+                ok = keep(rest, field_, clock, ghost, ctx.barrier[0], ode.domain,
+                          lambda e: to_sympy(e, ev | {OLD + x for x in ev}))
+            except Exception:       # the filter is optional
+                ok = [True] * len(rest)
+            tiers[k] = head + [f for f, o in zip(rest, ok) if o]
     out, seen = [], set()
     for t in tiers:
         t = [f for f in _dedup(t) if printer.formula(f) not in seen]
@@ -261,11 +291,8 @@ def _first_integrals(field_, clock, ev) -> List[ir.Formula]:
         rows = sympy.zeros(0, len(xs))
     else:
         rows = sympy.Matrix([[sympy.diff(e, l) for l in lam] for e in eqs])
-    try:
-        basis = rows.nullspace(simplify=True) if rows.rows else \
-            [sympy.Matrix([1 if i == k else 0 for i in range(len(xs))]) for k in range(len(xs))]
-    except Exception:       # a singular symbolic pivot: no candidates from here
-        return []
+    basis = nullspace(rows) if rows.rows else \
+        [sympy.Matrix([1 if i == k else 0 for i in range(len(xs))]) for k in range(len(xs))]
     out = []
     for v in basis[:6]:
         piv = next((c for c in v if c != 0), None)
@@ -283,6 +310,36 @@ def _first_integrals(field_, clock, ev) -> List[ir.Formula]:
         except NotDifferentiable:
             continue
     return out
+
+
+MAX_PARAMETERS = 4      # symbolic constants in a linear system solved exactly
+MAX_SYMBOLIC = 48       # unknowns x constants of a system solved over a function field
+
+
+def nullspace(rows: "sympy.Matrix") -> list:
+    """A basis of the nullspace of ``rows`` (sympy's DomainMatrix over the
+    rationals or a rational function field of the constants: exact, and
+    without the expression swell of ``Matrix.nullspace``); [] when the
+    system has too many symbolic constants or cannot be solved exactly."""
+    from sympy.polys.matrices import DomainMatrix
+    params = sorted(set().union(*(e.free_symbols for e in rows)) if rows else set(),
+                    key=str)
+    if len(params) > MAX_PARAMETERS:
+        return []
+    try:
+        if params:
+            # the rank at a point of the constants is at most the generic
+            # rank: no nullspace there, none at all (exact, over QQ, fast)
+            at = {p: sympy.Rational(7 + 3 * i, 5 + 2 * i) for i, p in enumerate(params)}
+            probe = DomainMatrix.from_Matrix(rows.subs(at)).to_field()
+            if probe.nullspace().shape[0] == 0:
+                return []
+            if rows.cols * len(params) > MAX_SYMBOLIC:
+                return []       # exact elimination over a function field swells
+        ns = DomainMatrix.from_Matrix(rows).to_field().nullspace().to_Matrix()
+    except Exception:       # a coefficient outside a polynomial domain
+        return []
+    return [ns.row(i).T for i in range(ns.rows)]
 
 
 MAX_DEGREE = 3          # polynomial first integrals: template degree
@@ -314,10 +371,7 @@ def _polynomial_integrals(field_, clock, ev) -> List[ir.Formula]:
             continue
         eqs = sympy.Poly(lie, *syms).coeffs()
         rows = sympy.Matrix([[sympy.diff(e, c) for c in cs] for e in eqs])
-        try:
-            basis = rows.nullspace(simplify=True)
-        except Exception:
-            continue
+        basis = nullspace(rows)
         for v in basis[:4]:
             piv = next((c for c in reversed(list(v)) if c != 0), None)
             if piv is None:
@@ -331,6 +385,44 @@ def _polynomial_integrals(field_, clock, ev) -> List[ir.Formula]:
                 out.append(ir.Cmp("=", to_ir(q, clock), to_ir(old, clock)))
             except NotDifferentiable:
                 continue
+    return out
+
+
+MAX_BARRIERS = 4
+
+
+def _barriers(field_, clock, ev, problem, domain) -> List[ir.Formula]:
+    """``B <= 0`` for the barrier certificates fitted by ``barrier``."""
+    from .barrier import certificates
+    pre, post = problem
+    out = []
+    for b in certificates(field_, clock, pre, post, domain, lambda t: to_sympy(t, ev)):
+        try:
+            out.append(ir.Cmp("<=", to_ir(b, clock), ZERO))
+        except NotDifferentiable:
+            continue
+        if len(out) >= MAX_BARRIERS:
+            break
+    return out
+
+
+MAX_DARBOUX = 6         # Darboux polynomials per ODE (five sign cuts each)
+
+
+def _darboux_cuts(field_, clock, ev, formulas) -> List[ir.Formula]:
+    """``p = 0``, ``p > 0``, ``p < 0``, ``p >= 0``, ``p <= 0`` for the Darboux
+    polynomials p of the field (``darboux``): whichever holds at the start
+    is kept by the flow, the others fail their dI init and are dropped."""
+    from .darboux import darboux, polynomials_of
+    polys = polynomials_of(formulas, lambda t: to_sympy(t, ev))
+    out = []
+    for p in darboux(field_, clock, polys)[:MAX_DARBOUX]:
+        try:
+            t = to_ir(p, clock)
+        except NotDifferentiable:
+            continue
+        for op in ("=", ">", "<", ">=", "<="):
+            out.append(ir.Cmp(op, t, ZERO))
     return out
 
 
