@@ -568,8 +568,8 @@ def _run_exact(a, state):
 
 def _instance(x: str, c: ir.Term, body: ir.Formula) -> ir.Formula:
     """``body`` with x read as ``c``: an assignment in front (axiom [:=])."""
-    from .logic.sequent import _assigned
-    return _assigned(x, c, body)
+    from .logic.sequent import assigned
+    return assigned(x, c, body)
 
 
 def _flat(f: ir.Formula) -> ir.Formula:

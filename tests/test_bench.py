@@ -71,10 +71,17 @@ def test_bench_writes_tables_plot_versions_and_seeds(tmp_path):
     names = solvers.available()
     assert set(doc["solvers"]) == set(names)
     assert all(doc["solvers"][n]["version"] and doc["solvers"][n]["seed"] == 0 for n in names)
-    assert len(doc["obligations"]) == 8 and not doc["disagreements"]
+    # the 8 taken by check and the alternatives bench times too (whole-flow solves)
+    assert len(doc["obligations"]) >= 8 and not doc["disagreements"]
     for row in doc["obligations"]:
         for n in names:
-            assert len(row["times"][n]["answers"]) == 2 and row["times"][n]["answer"] == "valid"
+            # every solver valid, or unknown where it lacks the fragment
+            # (yices has no quantifiers: the whole-flow solves)
+            assert len(row["times"][n]["answers"]) == 2
+            assert row["times"][n]["answer"] in ("valid", "unknown")
+        assert row["times"]["z3"]["answer"] == "valid"
+    assert sum(all(row["times"][n]["answer"] == "valid" for n in names)
+               for row in doc["obligations"]) >= 8
     assert (tmp_path / "bench.png").stat().st_size > 1000
     md = (tmp_path / "bench.md").read_text()
     assert "1-basic-motion.kyx" in md and "fastest" in md

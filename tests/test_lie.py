@@ -212,7 +212,7 @@ def test_closed_form_flows_solve_their_odes(fv, fw):
              "x": ir.BinOp("+", V("v"), V("w"))}
     sol = rules.solve_polynomial(field, {k: V(k) for k in field}, {k: k for k in field})
     assert sol is not None
-    t = S(rules._T)
+    t = S(rules.TIME)
     env = {S(k): to_sympy(to_ir(e)) for k, e in sol.items()}
     for k, rhs in field.items():
         s = env[S(k)]

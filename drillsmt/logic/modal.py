@@ -43,7 +43,7 @@ from ..frontend.walk import (fresh_name, free_symbols, has_modality, map_formula
                              nodes, substitute, term_symbols)
 from .lie import lie_derivative
 from .poly import Rat
-from .rules import _T, solve_polynomial, substitute_rat, to_ir
+from .rules import TIME, solve_polynomial, substitute_rat, to_ir
 
 PRIME = "'"
 
@@ -208,7 +208,7 @@ class Reducer:
         t, s = self.fresh("t"), self.fresh("s")
 
         def at(time: str) -> Dict[str, ir.Term]:
-            vals = {x: to_ir(substitute_rat(e, {_T: Rat.var(time)})) for x, e in sol.items()}
+            vals = {x: to_ir(substitute_rat(e, {TIME: Rat.var(time)})) for x, e in sol.items()}
             # x' along the flow is the right-hand side at the current state
             vals.update({prime(x): substitute(rhs, vals) for x, rhs in field.items()})
             return vals

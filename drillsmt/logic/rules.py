@@ -511,7 +511,7 @@ class ObligationGenerator:
             field = {x: rhs for x, rhs in a.eqs}
             sol = solve_polynomial(field, {x: ir.Var(x) for x in field}, {x: x for x in field})
             solution = None if sol is None else {
-                x: to_ir(substitute_rat(e, {_T: Rat.var(_DURATION)})) for x, e in sol.items()}
+                x: to_ir(substitute_rat(e, {TIME: Rat.var(_DURATION)})) for x, e in sol.items()}
             self._solutions[key] = (a, solution)
         return self._solutions[key][1]
 
@@ -605,7 +605,7 @@ def exp_solution(field: Dict[str, ir.Term]):
         sol = solve_polynomial(rest, {x: ir.Var(x) for x in rest}, {x: x for x in rest})
         if sol is None:
             return None
-        out.update({x: to_ir(substitute_rat(e, {_T: Rat.var(_DURATION)}))
+        out.update({x: to_ir(substitute_rat(e, {TIME: Rat.var(_DURATION)}))
                     for x, e in sol.items()})
     t = ir.Var(_DURATION)
     rates = []
@@ -694,7 +694,7 @@ def _clip(s: str, width: int = 40) -> str:
     return s if len(s) <= width else s[: width - 3] + "..."
 
 
-_T = "t#"    # "#": never a .kyx identifier
+TIME = "t#"    # "#": never a .kyx identifier
 
 
 def substitute_rat(e: Rat, env: Dict[str, Rat]) -> Rat:
@@ -734,8 +734,8 @@ def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
 
     Solves one equation at a time whose right-hand side depends only on
     already-solved variables: x(t) = x0 + integral_0^t f. Returns
-    {variable: rational function (``poly.Rat``) in ``_T``}, polynomial in
-    ``_T``.
+    {variable: rational function (``poly.Rat``) in ``TIME``}, polynomial in
+    ``TIME``.
     """
     names = {n: x for x, n in evolving.items()}
     solved: Dict[str, Rat] = {}
@@ -755,9 +755,9 @@ def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
                 e = substitute_rat(e, {d: solved[d] for d in deps})
             except ZeroDivisionError:
                 return None
-            if not e.is_polynomial_in([_T]):
+            if not e.is_polynomial_in([TIME]):
                 return None
-            solved[n] = x0 + _integral(e, _T)
+            solved[n] = x0 + _integral(e, TIME)
             del pending[n]
             progress = True
         if not progress:

@@ -123,20 +123,20 @@ def _rename(f, names) -> Tuple[ir.Formula, Tuple[Tuple[str, str], ...]]:
         y = fresh_name(x, names)
         names.add(y)
         fr.append((y, x))
-        body = _assigned(x, ir.Var(y), body)
+        body = assigned(x, ir.Var(y), body)
     return body, tuple(reversed(fr))
 
 
-def _assigned(x: str, v: ir.Term, body: ir.Formula) -> ir.Formula:
+def assigned(x: str, v: ir.Term, body: ir.Formula) -> ir.Formula:
     """``body`` with the free x read as ``v`` (a fresh symbol): substituted
     in first-order parts, an assignment ``[x := v]`` in front of each
     modality (which may bind x itself)."""
     if not has_modality(body):
         return substitute(body, {x: v})
     if isinstance(body, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
-        return type(body)(_assigned(x, v, body.left), _assigned(x, v, body.right))
+        return type(body)(assigned(x, v, body.left), assigned(x, v, body.right))
     if isinstance(body, ir.Not):
-        return ir.Not(_assigned(x, v, body.arg))
+        return ir.Not(assigned(x, v, body.arg))
     if isinstance(body, (ir.Forall, ir.Exists)) and x in body.vars:
         return body                 # x is bound again here: nothing free to rename
     return ir.Box(ir.Assign(x, v), body)

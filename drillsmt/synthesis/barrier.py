@@ -33,7 +33,7 @@ MAX_VARS = 3
 DENOMINATORS = (10, 100, 1000)
 
 
-def _compile(f: ir.Formula, gens, to_sympy):
+def compile_formula(f: ir.Formula, gens, to_sympy):
     """``f`` as a numpy predicate of the state columns, or None when it is
     not a Boolean combination of polynomial comparisons."""
     import numpy as np
@@ -93,14 +93,14 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
     if not pre:
         return []
     try:
-        init_p = _compile(ir.And(pre[0], pre[0]) if len(pre) == 1 else _conj(pre), gens,
+        init_p = compile_formula(ir.And(pre[0], pre[0]) if len(pre) == 1 else conj_all(pre), gens,
                           to_sympy)
-        bad_p = _compile(ir.Not(post), gens, to_sympy)
-        dom_p = _compile(domain if domain is not None else ir.TrueF(), gens, to_sympy)
+        bad_p = compile_formula(ir.Not(post), gens, to_sympy)
+        dom_p = compile_formula(domain if domain is not None else ir.TrueF(), gens, to_sympy)
     except Exception:
         return []
     rng = np.random.default_rng(SEED)
-    scale = _scale(pre + [post], to_sympy)
+    scale = value_scale(pre + [post], to_sympy)
     box = rng.uniform(-scale, scale, size=(20 * SAMPLES, len(gens)))
     cols = [box[:, i] for i in range(len(gens))]
     with np.errstate(all="ignore"):
@@ -171,14 +171,14 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
     return out
 
 
-def _conj(fs):
+def conj_all(fs):
     out = fs[0]
     for f in fs[1:]:
         out = ir.And(out, f)
     return out
 
 
-def _scale(formulas, to_sympy) -> float:
+def value_scale(formulas, to_sympy) -> float:
     """Half the side of the sampling box: beyond the numbers the model's
     formulas name."""
     mags = [1.0]

@@ -97,15 +97,15 @@ def keep(cands: List[ir.Formula], field_, clock: str, ghost: bool, pre, domain,
     ev = set(names)
     if not pre or any(not free_symbols(c) <= ev for c in pre):
         return out
-    from .barrier import _compile, _conj, _scale
+    from .barrier import compile_formula, conj_all, value_scale
     try:
-        init_p = _compile(_conj(pre), gens, to_sympy)
-        dom_p = _compile(domain if domain is not None else ir.TrueF(), gens, to_sympy)
+        init_p = compile_formula(conj_all(pre), gens, to_sympy)
+        dom_p = compile_formula(domain if domain is not None else ir.TrueF(), gens, to_sympy)
         rhs = sympy.lambdify(gens, fs, "numpy")
     except Exception:
         return out
     rng = np.random.default_rng(SEED)
-    scale = _scale(pre, to_sympy)
+    scale = value_scale(pre, to_sympy)
     box = rng.uniform(-scale, scale, size=(4000, len(gens)))
     with np.errstate(all="ignore"):
         try:
