@@ -87,7 +87,10 @@ def test_smtlib_query_text_agrees_with_the_back_end():
             hs = smtlib.conjunct_texts(w, ob.hypotheses)
             g = w.formula(ob.goal)
             query, _ = smtlib.validity_query(hs, g)
-            s = z3.SolverFor("QF_NRA")
+            # quantifier-free unless a rule quantifies (the whole-flow solve)
+            quantified = "(forall" in query or "(exists" in query
+            s = z3.Solver() if quantified else z3.SolverFor("QF_NRA")
+            s.set("timeout", 10000)
             s.from_string(query)
             r = s.check()
             answer = "valid" if r == z3.unsat else "invalid" if r == z3.sat else "unknown"
