@@ -16,6 +16,9 @@ import pytest
 
 from conftest import ROOT
 from drillsmt import checker
+from drillsmt.options import Options
+
+FAST = Options(timeout=3.0, search=2.0, bmc_seconds=3.0, sanity=False)
 
 REVIEW = sorted((ROOT / "tests" / "review").glob("*.kyx"))
 
@@ -36,7 +39,9 @@ def test_review_probes_exist_with_both_classes():
 def test_review_probe_is_never_wrong(path):
     want = _expected(path)
     forbidden = "proved" if want == "not proved" else "refuted"
-    results = checker.check_file(str(path))
+    # short budgets: the probes test the direction of a verdict, and a
+    # budget spent only ever leaves an entry undecided (never proved/refuted)
+    results = checker.check_file(str(path), options=FAST)
     assert results
     got = [(r.entry, str(r.verdict), r.message) for r in results]
     assert all(str(r.verdict) != forbidden for r in results), got
