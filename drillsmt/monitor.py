@@ -64,6 +64,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from .errors import DrillsmtError
 from .frontend import ir, printer
+from .logic import evaluate
 
 MAX_PATHS = 4096       # runs of the controller: one function each in the generated code
 
@@ -264,37 +265,12 @@ def _q(v) -> Fraction:
 
 
 def _rterm(t, env) -> Optional[Fraction]:
-    """A term in rationals; None where it is undefined (x/0)."""
-    if isinstance(t, ir.Number):
-        return t.value
-    if isinstance(t, ir.Var):
-        return env[t.name]
-    if isinstance(t, ir.Neg):
-        a = _rterm(t.arg, env)
-        return None if a is None else -a
-    if isinstance(t, ir.FuncApp):
-        args = [_rterm(a, env) for a in t.args]
-        if any(a is None for a in args):
-            return None
-        return {"abs": lambda: abs(args[0]), "min": lambda: min(args),
-                "max": lambda: max(args)}[t.name]()
-    if t.op == "^":
-        a, n = _rterm(t.left, env), _int_exponent(t.right)
-        if a is None:
-            return None
-        if n < 0:
-            return None if a == 0 else 1 / a ** (-n)
-        return a ** n
-    a, b = _rterm(t.left, env), _rterm(t.right, env)
-    if a is None or b is None:
+    """A term in rationals by the checker's exact evaluator; None where it
+    is undefined (x/0, 0^-1)."""
+    try:
+        return evaluate.term(t, env)
+    except evaluate.NotExact:
         return None
-    if t.op == "+":
-        return a + b
-    if t.op == "-":
-        return a - b
-    if t.op == "*":
-        return a * b
-    return None if b == 0 else a / b            # "/"
 
 
 def _and(a, b):

@@ -36,42 +36,15 @@ def _check(path, timeout):
 
 def _without(model, drop: frozenset):
     """``model`` without the annotations whose index (in program order) is in ``drop``."""
+    from drillsmt.synthesis import strip_annotations
     k = 0
 
     def keep(fs):
         nonlocal k
-        out = []
-        for f in fs:
-            if k not in drop:
-                out.append(f)
-            k += 1
-        return tuple(out)
-
-    def prog(a):
-        if isinstance(a, ir.Seq):
-            return replace(a, first=prog(a.first), second=prog(a.second))
-        if isinstance(a, ir.Choice):
-            return replace(a, left=prog(a.left), right=prog(a.right))
-        if isinstance(a, ir.Loop):
-            inv = keep(a.invariants)
-            return replace(a, body=prog(a.body), invariants=inv)
-        if isinstance(a, ir.ODE):
-            return replace(a, invariants=keep(a.invariants))
-        if isinstance(a, ir.Dual):
-            return replace(a, program=prog(a.program))
-        return a
-
-    def fml(f):
-        if isinstance(f, (ir.Box, ir.Diamond)):
-            return replace(f, program=prog(f.program), body=fml(f.body))
-        if isinstance(f, ir.Not):
-            return replace(f, arg=fml(f.arg))
-        if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
-            return replace(f, left=fml(f.left), right=fml(f.right))
-        if isinstance(f, (ir.Forall, ir.Exists)):
-            return replace(f, body=fml(f.body))
-        return f
-    return replace(model, problem=fml(model.problem))
+        out = tuple(f for i, f in enumerate(fs, k) if i not in drop)
+        k += len(fs)
+        return out
+    return strip_annotations(model, keep)
 
 
 def _count(path) -> int:
@@ -81,16 +54,8 @@ def _count(path) -> int:
     a = parse_archive(text, str(path))
     [e] = a.in_order()
     m = elaborate(e, str(path), text, a.shared_definitions)
-    n = [0]
-    _without_counting(m, n)
-    return n[0]
-
-
-def _without_counting(model, n):
     from drillsmt.frontend.walk import nodes
-    for x in nodes(model.problem):
-        if isinstance(x, (ir.Loop, ir.ODE)):
-            n[0] += len(x.invariants)
+    return sum(len(x.invariants) for x in nodes(m.problem) if isinstance(x, (ir.Loop, ir.ODE)))
 
 
 def _cases():

@@ -64,18 +64,25 @@ def query_budget(left: int, cap: int) -> int:
     return min(cap, MAX_QUERIES, BASE_QUERIES + QUERIES_PER_GOAL * max(1, left))
 
 
-def strip_annotations(model):
+def strip_annotations(model, keep=None):
     """The model as if it had no ``@invariant`` annotations and no Tactic
-    (removing hints only weakens what the rules are given: sound)."""
+    (removing hints only weakens what the rules are given: sound).
+    ``keep(annotations)``, called on each loop's and ODE's annotations in
+    program order, returns those to keep instead (none by default)."""
+    if keep is None:
+        def keep(fs):
+            return ()
+
     def prog(a):
         if isinstance(a, ir.Seq):
             return replace(a, first=prog(a.first), second=prog(a.second))
         if isinstance(a, ir.Choice):
             return replace(a, left=prog(a.left), right=prog(a.right))
         if isinstance(a, ir.Loop):
-            return replace(a, body=prog(a.body), invariants=())
+            inv = keep(a.invariants)
+            return replace(a, body=prog(a.body), invariants=inv)
         if isinstance(a, ir.ODE):
-            return replace(a, invariants=())
+            return replace(a, invariants=keep(a.invariants))
         if isinstance(a, ir.Dual):
             return replace(a, program=prog(a.program))
         return a
