@@ -24,7 +24,8 @@ import os
 import statistics
 import subprocess
 import sys
-import time
+
+import check_all_vs_floor      # a script beside this one: its timer
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BASE = [sys.executable, "-m", "drillsmt", "check", "all"]
@@ -35,15 +36,8 @@ COMMANDS = {
 
 
 def run_once(cmd) -> tuple:
-    env = dict(os.environ, PYTHONPATH=ROOT)
-    t0, before = time.perf_counter(), os.times()
-    p = subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    after, wall = os.times(), time.perf_counter() - t0
-    if p.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} exited {p.returncode}: {p.stderr.decode()[-500:]}")
-    cpu = (after.children_user - before.children_user) + (after.children_system
-                                                         - before.children_system)
-    return wall, cpu
+    """(wall, CPU) seconds of one run: check_all_vs_floor's timer."""
+    return check_all_vs_floor.run_once(cmd)
 
 
 def main() -> int:
