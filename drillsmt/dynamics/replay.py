@@ -306,7 +306,7 @@ def onset(trace: Trace, i: int, f: ir.Formula) -> float:
 def _what(ob: Obligation) -> str:
     if ob.rule == "dW":
         return "domain and cuts the proof kept (dW)"
-    if ob.rule in ("dI", "dbx", "dI init"):
+    if ob.rule in ("dI", "dbx", "barrier", "dI init"):
         return f"induction step of the cut or invariant ({ob.rule})"
     if ob.rule == "solve":
         return ("solved flow's obligation (it holds on every true run from this state; "

@@ -1,4 +1,4 @@
-"""Lie derivatives of terms along an ODE, and the dI and dbx conditions.
+"""Lie derivatives of terms along an ODE, and the dI, dbx and barrier conditions.
 
 Terms become exact rational functions (``logic.poly``: Fractions, no
 floats), are differentiated there, and come back as IR. This module is part
@@ -371,3 +371,140 @@ def di_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset) 
     if isinstance(f, ir.FalseF):
         return ir.TrueF()       # never holds initially, so dI fails at its init obligation
     raise NotDifferentiable(f"dI does not apply to a {type(f).__name__} formula")
+
+
+BARRIER_ORDER = 3       # the highest Lie derivative a closed atom's condition looks at
+# a higher derivative with more terms than this is left out (the condition
+# then ends one order earlier: stronger, so still sound); their size grows
+# fast with the order, and the solver gains little from such disjuncts
+BARRIER_TERMS = 60
+
+
+def barrier_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset) -> ir.Formula:
+    """The barrier condition (KeYmaera X's ``barrier``, dgBarrier) of a
+    conjunction of inequalities: if it holds throughout the domain (with
+    the cuts before), ``f`` is an invariant of the ODE, given it holds at
+    the start. Unlike dI it constrains the derivative only on the
+    boundary ``p = 0`` of each atom, so that an invariant whose Lie
+    derivative changes sign inside the set (most nonlinear benchmarks)
+    can still be proved.
+
+    Each atom is written ``p > 0`` or ``p >= 0`` (``l > r``: p = l - r;
+    ``l < r``: p = r - l; ``!(l <= r)`` as ``l > r``). The condition of
+    atom i assumes ``p_i = 0`` and the closures (``q >= 0`` for ``q > 0``)
+    of the other atoms:
+
+    - strict atom ``p > 0``: ``p' > 0`` (first order only);
+    - closed atom ``p >= 0``: the first non-vanishing Lie derivative is
+      positive, ``p' > 0 | (p' = 0 & (p'' > 0 | (p'' = 0 & p''' > 0)))``,
+      up to ``BARRIER_ORDER`` (a derivative of more than ``BARRIER_TERMS``
+      terms ends the chain before it: a shorter chain is a stronger
+      condition).
+
+    Why it is sound. Let x(t), t in [0, T], be a run in the domain (the
+    cuts before hold along it, they were proved invariant; the field's
+    divisors are non-zero in the domain, the "ode defined" obligation, so
+    the Lie derivatives are the time derivatives along it), F the
+    conjunction, F at time 0, and suppose F fails at T. Let s be the sup of
+    the times t such that F holds on all of [0, t]. By continuity (p is a
+    rational function whose divisors are non-zero along the run: they
+    are conditions here) every atom's closure holds at s.
+    (1) F holds at s. Then s < T and F fails at times arbitrarily close
+    after s; with finitely many atoms, one atom, i, fails at times
+    t_k -> s from above. An atom that is positive at s stays so nearby,
+    so p_i(s) = 0, and atom i is closed (a strict one would fail at s).
+    Its condition applies at x(s): the first derivative of p_i(x(t)) that
+    does not vanish at s is positive, so by Taylor p_i > 0 on (s, s + e):
+    no t_k there, a contradiction.
+    (2) F fails at s. Then s > 0 and F holds on [0, s); a closed atom
+    that fails at s would contradict its closure, so a strict atom
+    p_i > 0 has p_i(s) = 0 and p_i > 0 on [0, s). Its condition gives
+    d/dt p_i(x(s)) > 0, so p_i < 0 just before s: a contradiction.
+    A strict atom needs case (2), which only a first derivative settles:
+    p = (t - 1)^2 along x' = 1 (x = t) satisfies p = 0 -> p' = 0 & p'' > 0,
+    yet ``p > 0`` fails at t = 1, where p touches 0 and comes back. And
+    ``p' >= 0`` would not do for any atom: p = -x^2 >= 0 from x = 0 along
+    x' = 1 has p' = -2x = 0 at p = 0 and is negative after.
+
+    Conjuncts free of the evolving variables never change: they are
+    assumed as they are, with no condition of their own, like the antecedent of an
+    implication ``A -> G`` with A free of them (the condition is then
+    ``A -> condition of G``). Anything else (equalities, disjunctions,
+    != ) raises NotDifferentiable, as do atoms that are not rational
+    functions of the evolving variables, or a formula with nothing for
+    the rule to do (no atom that the flow changes). The formula's divisors
+    must be non-zero throughout the domain (conditions beside the
+    implications): p is continuous along the run only then."""
+    from ..frontend.walk import free_symbols
+    atoms, fixed = [], []     # (guards, l, r, strict, p) ; facts the flow does not change
+
+    def collect(g: ir.Formula, guards: tuple):
+        if isinstance(g, ir.TrueF):
+            return
+        if isinstance(g, ir.And):
+            collect(g.left, guards)
+            collect(g.right, guards)
+            return
+        if isinstance(g, ir.Imply) and not (free_symbols(g.left) & evolving):
+            collect(g.right, guards + (g.left,))
+            return
+        if not (free_symbols(g) & evolving):
+            fixed.append(_guarded(guards, g))
+            return
+        if isinstance(g, ir.Not) and isinstance(g.arg, ir.Cmp) and g.arg.op in _FLIP:
+            g = ir.Cmp(_FLIP[g.arg.op], g.arg.left, g.arg.right)
+        if not (isinstance(g, ir.Cmp) and g.op in (">", ">=", "<", "<=")):
+            raise NotDifferentiable(f"barrier does not apply to a {type(g).__name__} formula"
+                                    if not isinstance(g, ir.Cmp) else
+                                    f"barrier does not apply to an '{g.op}' atom")
+        hi, lo = (g.left, g.right) if g.op in (">", ">=") else (g.right, g.left)
+        atoms.append((guards, g, g.op in (">", "<"), ir.BinOp("-", hi, lo)))
+
+    collect(f, ())
+    if not atoms:
+        raise NotDifferentiable("no atom that the flow changes: barrier is dI here")
+    rats = _Field(field)
+    zero = ir.Number(Fraction(0))
+    parts = []
+    for i, (guards, g, strict, p) in enumerate(atoms):
+        sp = to_rat(p, evolving)
+        if not (sp.symbols() & evolving):
+            raise NotDifferentiable("an atom whose difference cancels to a constant")
+        derivs = [_lie(sp, rats)]
+        while not strict and len(derivs) < BARRIER_ORDER:
+            d = _lie(derivs[-1], rats)
+            if len(d.num.terms) > BARRIER_TERMS:
+                break
+            derivs.append(d)
+        closures = [_guarded(gs, ir.Cmp(_CLOSE[h.op], h.left, h.right))
+                    for j, (gs, h, _, _) in enumerate(atoms) if j != i]
+        boundary = conj(list(fixed) + closures + [ir.Cmp("=", g.left, g.right)])
+        parts.append(_guarded(guards, ir.Imply(boundary, _first_positive(derivs))))
+    needed = divisors(f)
+    return conj(parts + [ir.Cmp("!=", d, zero) for d in needed])
+
+
+_CLOSE = {">": ">=", ">=": ">=", "<": "<=", "<=": "<="}
+
+
+def _guarded(guards: tuple, g: ir.Formula) -> ir.Formula:
+    return ir.Imply(conj(list(guards)), g) if guards else g
+
+
+def _first_positive(derivs: list) -> ir.Formula:
+    """``d1 > 0 | (d1 = 0 & (d2 > 0 | (d2 = 0 & ...)))``: the first of the
+    derivatives that is not zero is positive. A derivative that is the zero
+    polynomial is passed over (its ``= 0`` is true), a non-zero constant
+    ends the chain."""
+    zero = ir.Number(Fraction(0))
+    d, rest = derivs[0], derivs[1:]
+    c = d.num.constant() if not d.den else None
+    if c is not None:
+        if c == 0:
+            return _first_positive(rest) if rest else ir.FalseF()
+        return ir.TrueF() if c > 0 else ir.FalseF()
+    t = to_ir(d)
+    pos = ir.Cmp(">", t, zero)
+    if not rest:
+        return pos
+    return ir.Or(pos, ir.And(ir.Cmp("=", t, zero), _first_positive(rest)))

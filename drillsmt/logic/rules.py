@@ -11,8 +11,9 @@ true (this is why dW may keep them: they are the ``old()`` ghosts).
 - Loops: init / step (from an arbitrary state of the invariant, all variables
   the body binds renamed fresh) / use, per branch path.
 - ODEs: the ``@invariant`` chain as differential cuts, each by dI with the
-  cuts before it; then the goal by dW (fresh evolving symbols, domain and
-  cuts, facts about old versions only), else by dI. Without annotations:
+  cuts before it (else dbx, else the barrier rule); then the goal by dW
+  (fresh evolving symbols, domain and cuts, facts about old versions
+  only), else by dI (dbx), else by the barrier rule. Without annotations:
   solve if the ODE is triangular with polynomial solutions, else dI, else dW.
 
 The module builds obligations only; it never calls a solver and never
@@ -31,7 +32,8 @@ from ..frontend import ir, printer
 from ..frontend.elaborate import Model
 from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
                              has_modality, nodes, substitute, term_symbols)
-from .lie import NotDifferentiable, dbx_condition, di_condition, divisors, to_ir, to_rat
+from .lie import (NotDifferentiable, barrier_condition, dbx_condition, di_condition, divisors,
+                  to_ir, to_rat)
 from .poly import Poly, Rat
 from .obligations import AnyOf, FlowCheck, Obligation, Replay, Site, flatten
 
@@ -144,6 +146,7 @@ class ObligationGenerator:
         self._conditions: dict = {}     # (ODE, formula) -> dI condition, in the ODE's own names
         self._solutions: dict = {}      # ODE -> polynomial solution or None
         self._placeheld: dict = {}      # cut -> the cut with old() as placeholders
+        self._suffixes: dict = {}       # obligation number -> extra ids named after it (_extra)
         self.sites: list = []           # for the sanity diagnostics only (obligations.Site)
 
     # ------------------------------------------------------------ helpers
@@ -448,9 +451,13 @@ class ObligationGenerator:
             dw = (("dW", (self.obligation(after.at(f"ode: dW{tag}"), "dW",
                                           substitute(g, env_f)),)),)
             di = (("dI", tuple(self.di(st.at(f"ode: dI{tag}"), a, g, at_start, along, dom_f,
-                                       tuple(cuts)))),)
-            # annotated: the paper's strategy is cuts then dW; unannotated: dI first
-            goals.append(AnyOf("ode goal", dw + di if a.invariants else di + dw))
+                                       tuple(cuts), barrier=False))),)
+            bar = self.barrier(st.at(f"ode: barrier{tag}"), a, g, at_start, along, dom_f,
+                               tuple(cuts))
+            bar = (("barrier", bar),) if bar is not None else ()
+            # annotated: the paper's strategy is cuts then dW; unannotated: dI
+            # first; the barrier rule last
+            goals.append(AnyOf("ode goal", (dw + di if a.invariants else di + dw) + bar))
         if exp_goals is not None:
             # the exponential solution, where dI and dW fail (each goal then
             # through solve, with true facts about exp)
@@ -474,10 +481,42 @@ class ObligationGenerator:
         return self.execute((), (post[0], "solve"), after)
 
     def di(self, st: State, a: ir.ODE, f: ir.Formula, at_start: dict, along: dict,
-           dom: ir.Formula, cuts: tuple) -> list:
+           dom: ir.Formula, cuts: tuple, barrier: bool = True) -> list:
         """dI for ``f`` (in the ODE's own variable names, old() as
-        placeholders): f holds at the start; its condition holds along."""
+        placeholders): f holds at the start; its condition holds along.
+        Where dI fails: dbx, then (``barrier``) the barrier rule."""
         init = self.obligation(st, "dI init", substitute(f, at_start), exact=False)
+        cond, darboux, bar = self._condition(a, f)
+        hs = st.fact(dom, *cuts)
+        if isinstance(cond, str):
+            di = self.obligation(st, "dI", None, failure=cond)
+        else:
+            di = self.obligation(hs, "dI", substitute(cond, along), exact=False)
+        options = [("dI", (di,))]
+        if darboux is not None:
+            # the Darboux inequality with the cofactor the division found
+            options.append(("dbx", (self.obligation(hs, "dbx", substitute(darboux, along),
+                                                    exact=False),)))
+        if barrier and bar is not None:
+            options.append(("barrier", (self._extra(hs, "barrier", substitute(bar, along)),)))
+        if len(options) == 1:
+            return [init, di]
+        return [init, AnyOf(" or ".join(label for label, _ in options), tuple(options))]
+
+    def barrier(self, st: State, a: ir.ODE, f: ir.Formula, at_start: dict, along: dict,
+                dom: ir.Formula, cuts: tuple) -> Optional[tuple]:
+        """The barrier rule alone for ``f`` (its init and its condition), or
+        None where it does not apply: for a postcondition, tried after dI
+        and dW, so that what they proved keeps its obligations."""
+        bar = self._condition(a, f)[2]
+        if bar is None:
+            return None
+        return (self._extra(st, "dI init", substitute(f, at_start)),
+                self._extra(st.fact(dom, *cuts), "barrier", substitute(bar, along)))
+
+    def _condition(self, a: ir.ODE, f: ir.Formula) -> tuple:
+        """(dI condition or why not, dbx condition or None, barrier condition
+        or None) of ``f`` along ``a``, in the ODE's own names, once each."""
         key = (id(a), id(f))                # identity: a deep hash costs more than it saves
         hit = self._conditions.get(key)
         if hit is None:
@@ -490,18 +529,21 @@ class ObligationGenerator:
                 darboux = dbx_condition(f, field, frozenset(field))
             except NotDifferentiable:
                 darboux = None
-            hit = self._conditions[key] = (a, f, cond, darboux)   # a, f kept: ids stay valid
-        cond, darboux = hit[2], hit[3]
-        hs = st.fact(dom, *cuts)
-        if isinstance(cond, str):
-            di = self.obligation(st, "dI", None, failure=cond)
-        else:
-            di = self.obligation(hs, "dI", substitute(cond, along), exact=False)
-        if darboux is None:
-            return [init, di]
-        # dI, else the Darboux inequality with the cofactor the division found
-        dbx = self.obligation(hs, "dbx", substitute(darboux, along), exact=False)
-        return [init, AnyOf("dI or dbx", (("dI", (di,)), ("dbx", (dbx,))))]
+            try:
+                bar = barrier_condition(f, field, frozenset(field))
+            except NotDifferentiable:
+                bar = None
+            hit = self._conditions[key] = (a, f, cond, darboux, bar)   # a, f kept: ids stay valid
+        return hit[2:]
+
+    def _extra(self, st: State, rule: str, goal: ir.Formula) -> Obligation:
+        """An obligation of an alternative added after the others (the
+        barrier rule), named after the last obligation made (O7 -> O7b,
+        O7c): adding it renumbers nothing."""
+        ob = self.obligation(st, rule, goal, exact=False)
+        self.count -= 1
+        k = self._suffixes[self.count] = self._suffixes.get(self.count, 0) + 1
+        return replace(ob, id=f"O{self.count}{'bcdefghijklmnopqrstuvwxyz'[k - 1]}")
 
     def _solution(self, a: ir.ODE):
         """The ODE's polynomial solution in its own names (x for the initial
@@ -683,7 +725,8 @@ def _noted(goals, start: int, note: str) -> list:
     out = []
     for g in goals:
         if isinstance(g, Obligation):
-            out.append(replace(g, note=note) if int(g.id[1:]) > start and not g.note else g)
+            made = int(g.id[1:].rstrip("bcdefghijklmnopqrstuvwxyz"))   # O7b: named after O7
+            out.append(replace(g, note=note) if made > start and not g.note else g)
         else:
             out.append(AnyOf(g.label, tuple((lab, tuple(_noted(sub, start, note)))
                                             for lab, sub in g.options)))
