@@ -4,12 +4,15 @@ core, see docs/ARCHITECTURE.md).
 A flow ``{x1'=f1, ..., xn'=fn & Q}`` has a closed form here when the system
 is triangular and each equation is linear in its own variable with a
 coefficient free of the state, ``x' = a*x + g(earlier, t)``. Then
-``x(t) = e^(a t) (x0 + integral_0^t e^(-a s) g(s) ds)``, integrated by
-sympy. This covers the polynomial (nilpotent) flows, where every ``a`` is 0,
-and the linear flows with exponential solutions such as the drill's
-``w' = (u - friction - c*w)/Jr``. Every closed form is verified by
-differentiating it back (sympy must simplify the residual to exactly 0 and
-the value at t = 0 to x0); one that does not verify is not used.
+``x(t) = e^(a t) (x0 + integral_0^t e^(-a s) g(s) ds)``. This covers the
+polynomial (nilpotent) flows, where every ``a`` is 0, and the linear flows
+with exponential solutions such as the drill's ``w' = (u - friction - c*w)/Jr``.
+There the integrand is a sum of terms ``c * s^k * e^(b*s)``, integrated by
+the formula for such terms (``integral_exp_poly``: exact, and some hundred
+times faster than ``sympy.integrate``, which gets every other integrand).
+Every closed form is verified by differentiating it back (the residual must
+come out exactly 0, by ``expand`` or else ``simplify``, and the value at
+t = 0 must be x0); one that does not verify is not used.
 
 The initial values stay symbolic (named as the variables themselves), so
 one solution serves every start state with the same inputs. The rigorous
@@ -197,7 +200,25 @@ def solve_cases(field: Dict[str, object], xs, depth: int = 3):
     return cases, tuple(open_)
 
 
+_TRIANGULAR: Dict[tuple, Optional[Dict[str, object]]] = caches.table(
+    "closedform: triangular solutions")
+
+
 def solve_triangular(field: Dict[str, object], xs, symbolic: bool) -> Optional[Dict[str, object]]:
+    """``_solve_triangular``, memoised on the field itself (sympy
+    expressions compare and hash by structure): entries and models that
+    share a flow (the drill's models 4 to 6) solve it once per process.
+    Callers get a copy of the dict; the expressions are immutable."""
+    key = (tuple((x, field[x]) for x in xs), bool(symbolic))
+    if key not in _TRIANGULAR:
+        if len(_TRIANGULAR) > 2000:
+            _TRIANGULAR.clear()
+        _TRIANGULAR[key] = _solve_triangular(field, xs, symbolic)
+    hit = _TRIANGULAR[key]
+    return None if hit is None else dict(hit)
+
+
+def _solve_triangular(field: Dict[str, object], xs, symbolic: bool) -> Optional[Dict[str, object]]:
     """Solve ``x' = field[x]`` (sympy right-hand sides) for a triangular
     system, each equation linear in its own variable with a coefficient
     free of the state; verified by differentiating back. ``symbolic``: the
@@ -227,13 +248,11 @@ def solve_triangular(field: Dict[str, object], xs, symbolic: bool) -> Optional[D
                 return None                    # coefficient depends on the state
             g = (e - a * sym[x]).subs({sym[y]: solved[y] for y in others})
             g_s = sympy.expand(g.subs(TIME, _S))
-            if a == 0:
-                integral = sympy.integrate(g_s, (_S, 0, TIME), **conds)
-                sol = sym[x] + integral
-            else:
-                integral = sympy.integrate(sympy.expand(sympy.exp(-a * _S) * g_s),
-                                           (_S, 0, TIME), **conds)
-                sol = sympy.exp(a * TIME) * (sym[x] + integral)
+            integrand = g_s if a == 0 else sympy.expand(sympy.exp(-a * _S) * g_s)
+            integral = integral_exp_poly(integrand, _S, TIME, symbolic)
+            if integral is None:           # not a sum of c*s^k*e^(b*s): sympy's integrator
+                integral = sympy.integrate(integrand, (_S, 0, TIME), **conds)
+            sol = sym[x] + integral if a == 0 else sympy.exp(a * TIME) * (sym[x] + integral)
             if integral.has(sympy.Integral) or integral.has(sympy.Piecewise):
                 return None
             solved[x] = sympy.expand(sol)
@@ -245,8 +264,72 @@ def solve_triangular(field: Dict[str, object], xs, symbolic: bool) -> Optional[D
     at = {sym[x]: solved[x] for x in xs}
     for x in xs:
         residual = sympy.diff(solved[x], TIME) - field[x].xreplace(at)
-        if sympy.simplify(sympy.expand(residual)) != 0:
+        if not _is_zero(residual):
             return None
-        if sympy.simplify(solved[x].subs(TIME, 0) - sym[x]) != 0:
+        if not _is_zero(solved[x].subs(TIME, 0) - sym[x]):
             return None
     return solved
+
+
+def _is_zero(e) -> bool:
+    """Is ``e`` exactly 0? ``expand`` decides most residuals (sums of
+    monomials times exponentials cancel term by term); only where it leaves
+    something does ``simplify`` get its (much slower) try. Both are exact:
+    an expression counts as 0 only when sympy rewrote it to the number 0."""
+    e = sympy.expand(e)
+    return e == 0 or sympy.simplify(e) == 0
+
+
+def integral_exp_poly(g, s, upper, symbolic: bool):
+    """``integral_0^upper g ds`` exactly, for ``g`` an expanded sum of terms
+    ``c * s^k * e^(b*s + d)`` (``c``, ``b``, ``d`` free of ``s``, ``k`` a
+    natural number); None for any other ``g`` (the caller then asks
+    ``sympy.integrate``). By parts, for b != 0:
+    ``integral_0^T s^k e^(b s) ds = e^(b T) sum_(j=0..k) (-1)^j k!/(k-j)! T^(k-j)/b^(j+1)
+    - (-1)^k k!/b^(k+1)``, and ``T^(k+1)/(k+1)`` for b = 0. A rate ``b``
+    with symbols is taken as non-zero, as ``sympy.integrate(..., conds="none")``
+    takes it (the generic case; ``solve_cases`` splits on its zeros), and
+    only when ``symbolic``: otherwise such a term gets None, as sympy would
+    answer with a Piecewise that the caller refuses."""
+    total = sympy.Integer(0)
+    for term in sympy.Add.make_args(g):
+        coeff, k, arg = [], 0, sympy.Integer(0)
+        for f in sympy.Mul.make_args(term):
+            if not f.has(s):
+                coeff.append(f)
+            elif f == s:
+                k += 1
+            elif f.is_Pow and f.base == s and f.exp.is_Integer and f.exp > 0:
+                k += int(f.exp)
+            elif isinstance(f, sympy.exp):
+                arg += f.args[0]
+            else:
+                return None
+        c = sympy.Mul(*coeff)
+        if arg == 0:
+            total += c * upper ** (k + 1) / (k + 1)
+            continue
+        arg = sympy.expand(arg)
+        b = sympy.diff(arg, s)
+        d = sympy.expand(arg - b * s)
+        if b.has(s) or d.has(s):
+            return None                    # not linear in s
+        if b == 0:
+            total += c * sympy.exp(d) * upper ** (k + 1) / (k + 1)
+            continue
+        if b.free_symbols and not symbolic:
+            return None
+        ebt = sympy.exp(b * upper)
+        fk = sympy.factorial(k)
+        # 1/b^n written (-1)^n/(-b)^n where -b reads better (c - 2 rather
+        # than 2 - c), the form sympy.integrate gives, so that the closed
+        # forms (and the queries built on them) come out as they did before
+        # and with a rational content taken out (3/(3c - 2), not 1/(c - 2/3))
+        sign, base = (-1, -b) if b.could_extract_minus_sign() else (1, b)
+        content, base = base.as_content_primitive()
+        sign = sign / content
+        part = sum(((-1) ** j * fk / sympy.factorial(k - j)) * upper ** (k - j)
+                   * sign ** (j + 1) / base ** (j + 1) for j in range(k + 1))
+        total += c * sympy.exp(d) * (ebt * part - (-1) ** k * fk * sign ** (k + 1)
+                                     / base ** (k + 1))
+    return sympy.expand(total)

@@ -44,6 +44,12 @@ from .arith import NotSimulable, to_sympy
 from .closedform import TIME, ExactForm, exact_closed_form, inputs_of, kind_of, solve_cases
 from .closedform import defined as exact_defined
 
+# lambdify's namespace: the numpy module itself. modules="numpy" means
+# ``from numpy import *``, which in numpy 2 imports every submodule (f2py,
+# testing, ma, random, ...: about 0.15 s on the first call); the printed
+# code and the functions it calls are the same either way
+NUMPY = [np]
+
 
 @dataclass(frozen=True)
 class ClosedForm:
@@ -76,7 +82,7 @@ def closed_form(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm
     if hit is None or hit[0] is not exact:
         xs = [x for x, _ in exact.exprs]
         fn = sympy.lambdify([TIME] + [sympy.Symbol(x, real=True) for x in xs],
-                            [e for _, e in exact.exprs], modules="numpy")
+                            [e for _, e in exact.exprs], modules=NUMPY)
         hit = _NUMPY[id(exact)] = (exact, ClosedForm(exact.exprs, exact.kind, fn))
         if len(_NUMPY) > 2000:
             _NUMPY.clear()
@@ -162,11 +168,11 @@ def _case_function(cases, xs, ins) -> Callable:
     for x' = c*x + b), else the general one. Float search only."""
     args = [TIME] + [sympy.Symbol(x, real=True) for x in xs] + \
         [sympy.Symbol(n, real=True) for n in ins]
-    general = sympy.lambdify(args, [cases[0].solution[x] for x in xs], modules="numpy")
+    general = sympy.lambdify(args, [cases[0].solution[x] for x in xs], modules=NUMPY)
     special = []
     for c in sorted(cases[1:], key=lambda c: -len(c.zero)):
-        fn = sympy.lambdify(args, [c.solution[x] for x in xs], modules="numpy")
-        conds = [sympy.lambdify(args, sympy.Symbol(s_, real=True) - v, modules="numpy")
+        fn = sympy.lambdify(args, [c.solution[x] for x in xs], modules=NUMPY)
+        conds = [sympy.lambdify(args, sympy.Symbol(s_, real=True) - v, modules=NUMPY)
                  for s_, v in c.zero]
         special.append((conds, fn))
     if not special:
@@ -203,7 +209,7 @@ class NumericFlow:
         sym = [sympy.Symbol(x, real=True) for x in self.names]
         sub = {sympy.Symbol(n, real=True): float(v) for n, v in values.items()}
         exprs = [sympy.sympify(to_sympy(rhs)).subs(sub) for _, rhs in ode.eqs]
-        f = sympy.lambdify([TIME] + sym, exprs, modules="numpy")
+        f = sympy.lambdify([TIME] + sym, exprs, modules=NUMPY)
 
         deadline = time.perf_counter() + NUMERIC_SECONDS
 
