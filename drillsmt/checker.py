@@ -94,7 +94,7 @@ def check_file(path: str, timeout: Optional[float] = None, explain: Optional[boo
                search: Optional[float] = None, synthesis: Optional[bool] = None,
                ignore_annotations: Optional[bool] = None, *,
                options: Optional[opts.Options] = None,
-               pool: Optional[SolverPool] = None) -> List[EntryResult]:
+               pool: Optional[SolverPool] = None, only=None) -> List[EntryResult]:
     """Check every entry of the archive at ``path`` with ``options`` (the
     plain arguments, where given, override its fields) and the solver
     processes of ``pool`` (default: a pool for this call). ``explain`` also lets
@@ -103,7 +103,9 @@ def check_file(path: str, timeout: Optional[float] = None, explain: Optional[boo
     can never refute (only exact and interval re-checks do), so plain
     ``check`` skips it and stays fast. ``search``: a cap in seconds per entry
     on the falsification search near the solver's models (0: none); the
-    search itself counts runs, not seconds, so that it is deterministic."""
+    search itself counts runs, not seconds, so that it is deterministic.
+    ``only(name)``: check only the entries whose name it accepts (default:
+    every entry)."""
     t0 = time.perf_counter()
     try:
         text = read_text(path)
@@ -111,7 +113,8 @@ def check_file(path: str, timeout: Optional[float] = None, explain: Optional[boo
         return [EntryResult(file=path, entry="", verdict=Verdict.ERROR,
                             seconds=time.perf_counter() - t0, message=str(e))]
     return check_text(text, path, timeout, explain, search, synthesis=synthesis,
-                      ignore_annotations=ignore_annotations, options=options, pool=pool)
+                      ignore_annotations=ignore_annotations, options=options, pool=pool,
+                      only=only)
 
 
 RECURSION_LIMIT = opts.RECURSION_LIMIT     # see options: deep inputs recurse deeply
@@ -141,9 +144,10 @@ def check_text(text: str, file: str = "<string>", timeout: Optional[float] = Non
                explain: Optional[bool] = None, search: Optional[float] = None,
                sanity: Optional[bool] = None, bmc: Optional[bool] = None,
                synthesis: Optional[bool] = None, ignore_annotations: Optional[bool] = None, *,
-               options: Optional[opts.Options] = None, pool: Optional[SolverPool] = None):
-    """Check every entry of an archive text (``check_file`` for the rest;
-    ``bmc=False`` is ``bmc_depth=0``)."""
+               options: Optional[opts.Options] = None, pool: Optional[SolverPool] = None,
+               only=None):
+    """Check every entry of an archive text, or those ``only`` accepts
+    (``check_file`` for the rest; ``bmc=False`` is ``bmc_depth=0``)."""
     options = _options(options, timeout=timeout, explain=explain, search=search, sanity=sanity,
                        bmc_depth=0 if bmc is False else None, synthesis=synthesis,
                        ignore_annotations=ignore_annotations)
@@ -163,6 +167,8 @@ def check_text(text: str, file: str = "<string>", timeout: Optional[float] = Non
                                         f"{type(e).__name__}: {e}")]
         out = []
         for e in archive.in_order():
+            if only is not None and not only(e.name):
+                continue
             t1 = time.perf_counter()
             if isinstance(e, ir.BrokenEntry):     # not read: an error, the others go on
                 out.append(EntryResult(file=file, entry=e.name, verdict=Verdict.ERROR, seconds=0.0,

@@ -282,7 +282,8 @@ def summary_text(results: List[EntryResult], seconds: float) -> str:
         parts += f" ({vac} of them vacuous: see sanity)"
     solver = sum(o.seconds for r in results for o in r.obligations)
     nobs = sum(len(r.obligations) for r in results)
-    return (f"total: {len(results)} entries: {parts}; {nobs} obligations, "
+    noun = "entry" if len(results) == 1 else "entries"
+    return (f"total: {len(results)} {noun}: {parts}; {nobs} obligations, "
             f"solver {solver:.3f} s, wall {seconds:.3f} s")
 
 

@@ -133,3 +133,29 @@ def test_a_closed_pipe_after_the_entries_is_quiet():
                            "-q | true", shell=True, cwd=ROOT,
                            capture_output=True, text=True, timeout=300)
         assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+
+
+TWO = ('ArchiveEntry "safe one"\nProgramVariables Real x; End.\n'
+       'Problem x >= 0 -> [x := x + 1;]x >= 0 End.\nEnd.\n'
+       'ArchiveEntry "unsafe one"\nProgramVariables Real x; End.\n'
+       'Problem x >= 0 -> [x := x - 1;]x >= 0 End.\nEnd.\n')
+
+
+def test_entry_selects_entries_by_name_or_pattern(tmp_path):
+    f = write(tmp_path, "two.kyx", TWO)
+    code, out, _ = run("check", f, "--entry", "safe one", "--json")
+    assert code == 0           # the unsafe entry is not checked
+    assert [r["entry"] for r in json.loads(out)["results"]] == ["safe one"]
+    code, out, _ = run("check", f, "--entry", "*one", "--json")
+    assert code == 1
+    assert [r["verdict"] for r in json.loads(out)["results"]] == ["proved", "refuted"]
+    code, out, _ = run("check", f, "--entry", "unsafe ?ne", "-q")
+    assert code == 1 and out.startswith("total: 1 entry: 1 refuted")
+
+
+def test_entry_that_names_nothing_is_an_error_listing_the_names(tmp_path):
+    f = write(tmp_path, "two.kyx", TWO)
+    code, out, err = run("check", f, "--entry", "safe")     # exact, not a prefix
+    assert code == 2 and out == ""
+    assert "--entry 'safe'" in err and "'safe one'" in err and "'unsafe one'" in err
+    assert "Traceback" not in err

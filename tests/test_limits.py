@@ -146,7 +146,7 @@ def test_ctrl_c_stops_cleanly_and_prints_what_was_decided(tmp_path):
     out += rest
     assert p.returncode == 130, out + err
     assert "Traceback" not in err and "interrupted: 1 entry decided" in err
-    assert "total: 1 entries: 1 proved" in out
+    assert "total: 1 entry: 1 proved" in out
 
 
 def test_portfolio_keeps_the_answers_of_the_others_when_one_overruns(monkeypatch):

@@ -58,7 +58,7 @@ def test_default_is_one_line_per_entry_and_a_summary(capsys):
 
 def test_quiet_prints_the_summary_only_and_verbose_the_tables(capsys):
     code, out, _ = check(capsys, ENCODINGS / "1-basic-motion.kyx", "-q")
-    assert code == 0 and out.splitlines() == [out.strip()] and out.startswith("total: 1 entries")
+    assert code == 0 and out.splitlines() == [out.strip()] and out.startswith("total: 1 entry:")
     code, out, _ = check(capsys, ENCODINGS / "1-basic-motion.kyx", "-v")
     assert code == 0 and "verdict: PROVED" in out and "loop init" in out and "sanity:" in out
     with pytest.raises(SystemExit) as e:

@@ -49,6 +49,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     c = subparsers.add_parser("check", help="prove the entries of .kyx archives")
     c.add_argument("paths", nargs="+", metavar="PATH",
                    help="'all' (the models in encodings/), .kyx files or directories")
+    c.add_argument("--entry", action="append", metavar="NAME",
+                   help="check only the entry named NAME (repeatable; '*' and '?' match "
+                        "any text and any one character; default: every entry)")
     c.add_argument("--json", action="store_true", help="print one JSON document")
     c.add_argument("--timeout", type=float, default=opts.DEFAULT_TIMEOUT, metavar="SECONDS",
                    help="solver time limit per obligation (default 10)")
@@ -169,12 +172,17 @@ def run(args) -> int:
     t0 = time.perf_counter()
     results = []
     files = common.paths(args.paths)
+    only = None
+    if args.entry:
+        only, unmatched = _selection(args.entry, files)
+        if unmatched:
+            return common.error(unmatched)
     bar = progress.Progress(len(files), "check", progress.shown(args.json))
     try:
         with checker.SolverPool.of(options) as pool, bar:
             for path in files:
                 bar.status(os.path.basename(path))
-                file_results = checker.check_file(path, options=options, pool=pool)
+                file_results = checker.check_file(path, options=options, pool=pool, only=only)
                 results += file_results
                 bar.step()
                 if not args.json and not args.quiet:
@@ -242,6 +250,34 @@ def run(args) -> int:
     if not args.expect:
         return exit_code(r.verdict for r in results)
     return exit_code(_judged(r, stated(r.file)) for r in results)
+
+
+def _selection(patterns, files):
+    """(accepts(name), message): the entry names ``--entry`` selects (exact
+    names, or shell-style patterns with '*' and '?'), and a message naming
+    a pattern that matches no entry of ``files`` with the names there are
+    (None when each matches one)."""
+    import fnmatch
+    from ..frontend.parser import parse_archive
+    from ..checker import read_text
+    names = []
+    for path in files:
+        try:
+            archive = parse_archive(read_text(path), path, recover=True)
+        except Exception:     # noqa: BLE001 - check reports the file's own error
+            continue
+        names += [e.name for e in archive.in_order() if e.name not in names]
+
+    def accepts(name: str) -> bool:
+        return any(name == p or fnmatch.fnmatchcase(name, p) for p in patterns)
+    for p in patterns:
+        if not any(n == p or fnmatch.fnmatchcase(n, p) for n in names):
+            shown = ", ".join(repr(n) for n in names[:12])
+            more = f" and {len(names) - 12} more" if len(names) > 12 else ""
+            return accepts, (f"--entry {p!r}: no entry of the files given has that name "
+                             f"(there are: {shown}{more})" if names else
+                             f"--entry {p!r}: the files given have no entry")
+    return accepts, None
 
 
 _EXPECTED = re.compile(r"\bExpected:\s*(proved|refuted|unproved)\.", re.I)
