@@ -235,28 +235,33 @@ class _Composite:
         if has_modality(f.body):
             self.unsupported.append(f"a modality inside the diamond {_show(f)}")
             return None
-        for start, decisions in self._proposals(f, pin):
+        for start, decisions, trace in self._proposals(f, pin):
             c = execute.confirm(f.program, dict(start), decisions, reaches=f.body,
                                 assumptions=pin)
             if c.ok and c.initial is True:
                 text = f"witness run confirmed {c.why}: " + _run_text(start, decisions, c)
                 self.notes.append(f"diamond {_show(f)}: {text}")
-                self.witnesses.append(self._witness(f, pin, start, decisions, text))
+                self.witnesses.append(self._witness(f, pin, start, decisions, text, trace))
                 return start, decisions, c
         return None
 
-    def _witness(self, f: ir.Diamond, pin: ir.Formula, start, decisions, text) -> Witness:
+    def _witness(self, f: ir.Diamond, pin: ir.Formula, start, decisions, text,
+                 trace=None) -> Witness:
         """The report's view of a confirmed witness: the float run for the
-        plot (advice: None when the simulator cannot follow it)."""
+        plot (advice: None when the simulator cannot follow it). ``trace``:
+        that run as its proposer simulated it already (bmc's, of this very
+        program, start and decisions), else simulated here."""
         from .dynamics import bmc
-        return Witness(diamond=printer.formula(f), text=text,
-                       trace=bmc.float_trace(f.program, start, decisions),
+        if trace is None:
+            trace = bmc.float_trace(f.program, start, decisions)
+        return Witness(diamond=printer.formula(f), text=text, trace=trace,
                        model=replace(self.model, problem=ir.Imply(pin, ir.Box(f.program,
                                                                                f.body))))
 
     def _proposals(self, f: ir.Diamond, pin: ir.Formula):
         """Candidate runs (untrusted): bounded model checking toward the
-        goal, then a simulation that follows the controller (deep loops)."""
+        goal, then a simulation that follows the controller (deep loops).
+        Each is (start, decisions, float trace or None)."""
         from .dynamics import bmc
         model = replace(self.model, problem=ir.Imply(pin, ir.Box(f.program, ir.TrueF())))
         try:
@@ -264,7 +269,7 @@ class _Composite:
                         timeout=min(self.timeout, self.options.bmc_timeout),
                         seconds=self.options.bmc_seconds)
             if r.status == bmc.FOUND:
-                yield tuple(r.start), tuple(r.decisions)
+                yield tuple(r.start), tuple(r.decisions), r.trace
             else:
                 self.notes.append(f"diamond {_show(f)}: bmc: {r.explanation}")
         except Unsupported as e:
@@ -286,7 +291,7 @@ class _Composite:
             self.notes.append(f"diamond {_show(f)}: simulation failed ({type(e).__name__}: {e})")
             found = None
         if found is not None:
-            yield found
+            yield found[0], found[1], None
 
     # ------------------------------------------------------- a sequent
     def prove(self, i: int, s: Sequent) -> Tuple[bool, List[Dict[str, Fraction]]]:

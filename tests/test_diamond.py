@@ -128,3 +128,23 @@ def test_a_proved_diamond_gets_a_report_page_with_its_witness_plot(tmp_path):
     assert "Witness 1" in text and "witness run confirmed" in text
     [png] = rep.glob("*--witness1.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"]({png.name})" in text
+
+
+
+def test_a_witness_keeps_the_float_run_of_its_proposer(monkeypatch):
+    # the run bmc found is simulated once, by bmc, and that trace is the
+    # witness's (the report's plot): not simulated a second time
+    from drillsmt.dynamics import bmc
+    made = []
+    real = bmc.float_trace
+
+    def counted(program, start, decisions):
+        made.append(real(program, start, decisions))
+        return made[-1]
+
+    monkeypatch.setattr(bmc, "float_trace", counted)
+    r = result("x = 0 & v = 1 -> <{{x := x + 1; ++ v := 2;} {x' = v}}*> x >= 3", ("x", "v"))
+    assert r.verdict == Verdict.PROVED and any("witness run confirmed" in n for n in r.notes)
+    [w] = r.witnesses
+    assert len(made) == 1 and w.trace is made[0] and w.trace.points
+    assert dict(w.trace.points[-1].state)["x"] >= 3
