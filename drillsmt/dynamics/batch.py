@@ -23,7 +23,7 @@ import numpy as np
 
 from ..frontend import ir
 from .arith import NotSimulable, fformula, fterm
-from .flows import parametric
+from .flows import NUMPY, parametric
 from .execute import alternatives
 from .simulate import DOMAIN_TOL
 
@@ -200,8 +200,8 @@ def _solvable(assumptions, names) -> List[_Solved]:
             b = sympy.cancel(g - a * x)
             if a == 0 or x in a.free_symbols or x in b.free_symbols:
                 continue
-            out.append(_Solved(c, n, c.op, a, b, sympy.lambdify(syms, a, "numpy"),
-                               sympy.lambdify(syms, b, "numpy")))
+            out.append(_Solved(c, n, c.op, a, b, sympy.lambdify(syms, a, NUMPY),
+                               sympy.lambdify(syms, b, NUMPY)))
             break
     return out
 
