@@ -22,8 +22,14 @@ dynamics, sympy, numpy and mpmath among them, about 0.5 s that a run of
 proofs alone does not pay), with ``check all``'s expectations (``--expect``)
 so that exit codes stay those of ``check all``.
 
+``--breakdown`` also runs the command N more times through a wrapper that
+imports z3 and sympy first and then reports the processor time of that
+import (the floor's work), of the rest of the main process, and of the
+solver processes it started (the Z3 workers, counted once they are reaped):
+where the time goes, as medians.
+
 Usage:  python benchmarks/check_all_vs_floor.py [-n N] [--json FILE] [--against DIR] [--lean]
-        [--no-bytecode] [--paths P ...]
+        [--no-bytecode] [--paths P ...] [--breakdown]
 """
 
 from __future__ import annotations
@@ -54,6 +60,36 @@ LEAN = [sys.executable, "-c",
         "    for r in checker.check_file(os.path.relpath(f)):\n"
         "        print(report.entry_text(r))\n"]
 
+# ``--breakdown``: the command's own arguments follow the code; the numbers
+# come back on the last line of stderr
+BREAKDOWN = (
+    "import json, os, runpy, sys\n"
+    "t0 = os.times()\n"
+    "import z3, sympy\n"
+    "t1 = os.times()\n"
+    "sys.argv = ['drillsmt'] + sys.argv[1:]\n"
+    "try:\n"
+    "    runpy.run_module('drillsmt', run_name='__main__')\n"
+    "except SystemExit:\n"
+    "    pass\n"
+    "t2 = os.times()\n"
+    "print('BREAKDOWN ' + json.dumps({\n"
+    "    'import z3, sympy': t1.user + t1.system - t0.user - t0.system,\n"
+    "    'rest of the main process': t2.user + t2.system - t1.user - t1.system,\n"
+    "    'solver processes': t2.children_user + t2.children_system}), file=sys.stderr)\n")
+
+
+def breakdown_once(cmd, root=ROOT) -> dict:
+    """Processor seconds of one run of ``cmd`` (a drillsmt command line), split
+    as ``BREAKDOWN`` says."""
+    env = dict(os.environ, PYTHONPATH=root)
+    p = subprocess.run([sys.executable, "-c", BREAKDOWN, *cmd[3:]], cwd=root, env=env,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines = [x for x in p.stderr.splitlines() if x.startswith("BREAKDOWN ")]
+    if not lines:
+        raise SystemExit(f"breakdown run exited {p.returncode}: {p.stderr[-500:]}")
+    return json.loads(lines[-1][len("BREAKDOWN "):])
+
 
 def run_once(cmd, root=ROOT, write_bytecode=False) -> tuple[float, float]:
     t0 = time.perf_counter()
@@ -82,6 +118,9 @@ def main() -> int:
                     help="do not compile drillsmt to bytecode in the warm-up run")
     ap.add_argument("--paths", nargs="+", metavar="P",
                     help="time `check P ...` instead of `check all`")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also split the processor time: the z3+sympy import, the rest of "
+                         "the main process, the solver processes")
     args = ap.parse_args()
     if args.paths:
         COMMANDS["check all"] = [sys.executable, "-m", "drillsmt", "check", "--expect",
@@ -131,6 +170,20 @@ def main() -> int:
         out["ratio_to_other_cpu"] = out["check all"]["cpu_median"] / o["cpu_median"]
         print(f"this checkout / {args.against}: wall {out['ratio_to_other_wall']:.3f}x, "
               f"cpu {out['ratio_to_other_cpu']:.3f}x")
+    if args.breakdown:
+        roots = {"this checkout": ROOT}
+        if args.against:
+            roots[args.against] = os.path.abspath(args.against)
+        runs = {k: [] for k in roots}
+        for _ in range(args.n):
+            for k, r in roots.items():
+                runs[k].append(breakdown_once(COMMANDS["check all"], r))
+        out["breakdown"] = {}
+        for k, xs in runs.items():
+            med = {part: statistics.median(x[part] for x in xs) for part in xs[0]}
+            out["breakdown"][k] = med
+            print(f"cpu of {k} ({args.n} runs, medians): "
+                  + ";  ".join(f"{part} {v:.3f} s" for part, v in med.items()))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
