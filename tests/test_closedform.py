@@ -142,3 +142,50 @@ def test_memo_is_keyed_by_the_field_and_returns_copies():
     assert solve_triangular({"x": -3 * x + 2}, ["x"], False)["x"] != b["x"]
     assert len(closedform._TRIANGULAR) == 2
     closedform.caches.reset()
+
+
+@pytest.mark.slow
+def test_fast_path_gives_sympys_closed_forms_on_the_corpus(monkeypatch):
+    """Every flow of the shared corpus, with its inputs symbolic and with
+    them fixed to rationals: the same closed form (or none) either way."""
+    from conftest import corpus_files
+    from drillsmt.dynamics import arith
+    from drillsmt.frontend import ir
+    from drillsmt.frontend.elaborate import elaborate
+    from drillsmt.frontend.parser import parse_archive
+    from drillsmt.frontend.walk import nodes
+    fields = {}
+    for f in corpus_files():
+        text = f.read_text()
+        try:
+            archive = parse_archive(text, str(f), recover=True)
+        except Exception:       # noqa: BLE001 - the parser's tests cover these
+            continue
+        for e in archive.entries:
+            try:
+                model = elaborate(e, str(f), text, archive.shared_definitions)
+            except Exception:   # noqa: BLE001
+                continue
+            for n in nodes(model.problem):
+                if isinstance(n, ir.ODE):
+                    try:
+                        field = {x: sympy.sympify(arith.to_sympy(r)) for x, r in n.eqs}
+                    except Exception:   # noqa: BLE001 - not simulable: no closed form asked
+                        continue
+                    fields.setdefault(tuple(field.items()), [x for x, _ in n.eqs])
+    rng = random.Random(18)
+    solved = 0
+    for key, xs in sorted(fields.items(), key=lambda kv: str(kv[0])):
+        field = dict(key)
+        states = {sympy.Symbol(x, real=True) for x in xs}
+        ins = sorted(set().union(*[e.free_symbols for e in field.values()]) - states, key=str)
+        fixed = {x: e.subs({i: sympy.Rational(rng.randint(1, 9), rng.randint(1, 4))
+                            for i in ins}) for x, e in field.items()}
+        for fl, symbolic in ((field, True), (fixed, False)):
+            closedform.caches.reset()
+            fast = solve_triangular(fl, xs, symbolic)
+            slow = _without_fast_path(monkeypatch, fl, xs, symbolic)
+            assert fast == slow, (fl, symbolic, fast, slow)
+            solved += fast is not None
+    closedform.caches.reset()
+    assert solved >= 20, solved       # the corpus has that many linear flows at least

@@ -8,7 +8,7 @@ coefficient free of the state, ``x' = a*x + g(earlier, t)``. Then
 polynomial (nilpotent) flows, where every ``a`` is 0, and the linear flows
 with exponential solutions such as the drill's ``w' = (u - friction - c*w)/Jr``.
 There the integrand is a sum of terms ``c * s^k * e^(b*s)``, integrated by
-the formula for such terms (``integral_exp_poly``: exact, and some hundred
+the formula for such terms (``integral_exp_poly``: exact, and ten to a hundred
 times faster than ``sympy.integrate``, which gets every other integrand).
 Every closed form is verified by differentiating it back (the residual must
 come out exactly 0, by ``expand`` or else ``simplify``, and the value at
