@@ -242,3 +242,12 @@ def test_what_dW_proves_keeps_its_obligations():
     assert r.verdict == Verdict.PROVED, r.message
     assert "barrier" not in _rules(r), _rules(r)
     assert _rules(r).get("dI") == ["invalid"], _rules(r)
+
+
+def test_a_capped_chain_is_a_stronger_condition(monkeypatch):
+    # with no room for higher derivatives the chain ends at p' > 0: the
+    # origin (x = y = 0, x' = 0) is no longer covered, never more covered
+    monkeypatch.setattr(lie, "BARRIER_TERMS", 0)
+    cond, dom = _cond("x >= 0 & y >= 0", {"x": "y", "y": "1 + x^2"})
+    assert not any(isinstance(n, ir.Or) for n in _walk(cond))
+    assert not _valid(cond, dom)
