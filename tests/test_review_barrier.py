@@ -127,3 +127,104 @@ def test_true_twins_are_proved_by_the_barrier_rule(name):
     assert str(r.verdict) == "proved", r.message
     used = {o.obligation.rule for o in r.obligations if o.used and o.status == "valid"}
     assert "barrier" in used, used
+
+
+# ------------------------------------------------ differential check
+def _independent_barrier(atoms, fixed_ok, fx, fy, pt, X, Y):
+    """The barrier condition's truth value at the point ``pt``, computed
+    apart from drillsmt: sympy's derivatives, the rule as the docstring of
+    ``logic.lie.barrier_condition`` states it. ``atoms``: (p, strict,
+    guard holds) with the atom normalised to p > 0 / p >= 0."""
+    import sympy as sp
+    if not fixed_ok:
+        return True                 # a false constant conjunct: nothing to show
+    live = [(p, strict) for p, strict, on in atoms if on]
+    for i, (p, strict) in enumerate(live):
+        if p.subs(pt) != 0:
+            continue
+        if not all(q.subs(pt) >= 0 for j, (q, _) in enumerate(live) if j != i):
+            continue
+        d, first = p, None
+        for _ in range(1 if strict else 3):
+            d = sp.expand(sp.diff(d, X) * fx + sp.diff(d, Y) * fy)
+            v = d.subs(pt)
+            if v != 0:
+                first = v
+                break
+        if first is None or first < 0:
+            return False
+    return True
+
+
+@pytest.mark.slow
+def test_the_barrier_condition_agrees_with_an_independent_computation():
+    # Random conjunctions of (guarded) atoms, each written in one of six
+    # ways (>, >=, <, <=, !(<=), !(<)), most through a chosen rational
+    # point, random polynomial fields; at the point, the condition
+    # barrier_condition builds (decided by Z3 on the ground formula) must
+    # have the truth value of the rule computed with sympy. A
+    # derivative chain capped by BARRIER_TERMS could only make the built
+    # condition false where the independent one is true (stronger, sound):
+    # that never happens at these sizes either.
+    import random
+    from fractions import Fraction
+    import sympy as sp
+    from drillsmt.backends import z3backend
+    from drillsmt.frontend import ir
+    from drillsmt.frontend.parser import parse_formula, parse_term
+    from drillsmt.frontend.walk import substitute
+    from drillsmt.logic.lie import NotDifferentiable, barrier_condition
+
+    seed = 20261217
+    print(f"random seed {seed}")
+    rnd = random.Random(seed)
+    X, Y, C = sp.symbols("x y c", real=True)
+    mons = [sp.Integer(1), X, Y, X**2, X * Y, Y**2, X**3]
+
+    def poly(k):
+        return sum(rnd.randint(-2, 2) * m for m in rnd.sample(mons, k))
+
+    def text(e):
+        return str(sp.expand(e)).replace("**", "^")
+
+    compared = active = 0
+    for _ in range(160):
+        pt = {X: sp.Rational(rnd.randint(-2, 2), rnd.randint(1, 2)),
+              Y: sp.Rational(rnd.randint(-2, 2), rnd.randint(1, 2)),
+              C: rnd.choice([sp.Integer(-1), sp.Rational(1, 2), sp.Integer(2)])}
+        fx, fy = poly(rnd.randint(1, 3)), poly(rnd.randint(1, 3))
+        parts, atoms = [], []
+        for _ in range(rnd.randint(1, 3)):
+            q = poly(rnd.randint(1, 3))
+            if rnd.random() < 0.7:
+                q = q - q.subs(pt)
+            if not q.free_symbols:
+                continue
+            op = rnd.choice([">", ">=", "<", "<=", "!<=", "!<"])
+            t = f"!({text(q)} {op[1:]} 0)" if op[0] == "!" else f"{text(q)} {op} 0"
+            p, strict = {">": (q, True), ">=": (q, False), "<": (-q, True), "<=": (-q, False),
+                         "!<=": (q, True), "!<": (q, False)}[op]
+            guarded = rnd.random() < 0.3
+            parts.append(f"(c > 0 -> {t})" if guarded else t)
+            atoms.append((p, strict, (not guarded) or pt[C] > 0))
+        if not atoms:
+            continue
+        fixed = rnd.random() < 0.3
+        if fixed:
+            parts.append("c < 1")
+        formula = " & ".join(parts)
+        try:
+            cond = barrier_condition(parse_formula(formula),
+                                     {"x": parse_term(text(fx)), "y": parse_term(text(fy))},
+                                     frozenset({"x", "y"}))
+        except NotDifferentiable:
+            continue
+        want = _independent_barrier(atoms, (not fixed) or pt[C] < 1, fx, fy, pt, X, Y)
+        ground = substitute(cond, {n: ir.Number(Fraction(str(pt[s])))
+                                   for n, s in (("x", X), ("y", Y), ("c", C))})
+        got = z3backend.check_valid([], ground, 5.0).status
+        assert got in ("valid", "invalid"), (formula, got)
+        assert (got == "valid") == want, (formula, "field", fx, fy, "at", pt, got)
+        compared += 1
+        active += any(p.subs(pt) == 0 for p, _, on in atoms if on)
+    assert compared >= 120 and active >= 80, (compared, active)
