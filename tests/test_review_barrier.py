@@ -228,3 +228,20 @@ def test_the_barrier_condition_agrees_with_an_independent_computation():
         compared += 1
         active += any(p.subs(pt) == 0 for p, _, on in atoms if on)
     assert compared >= 120 and active >= 80, (compared, active)
+
+
+# TRUE claims where the barrier condition fails at a state no run reaches:
+# the invalid barrier obligation's model replayed (as a start, or along the
+# flow) must never make a true claim "refuted" (the second-worst defect).
+TRUE_PROBES = sorted((ROOT / "tests" / "review_barrier" / "true").glob("*.kyx"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", TRUE_PROBES, ids=[p.stem for p in TRUE_PROBES])
+def test_a_true_claim_is_never_refuted(path):
+    assert "Expected: not refuted." in path.read_text(encoding="utf-8")
+    results = checker.check_file(str(path), options=Options(timeout=3.0, search=2.0,
+                                                            bmc_seconds=3.0, sanity=False))
+    assert results
+    got = [(r.entry, str(r.verdict), r.message) for r in results]
+    assert all(str(r.verdict) != "refuted" for r in results), got
