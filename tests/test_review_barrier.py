@@ -245,3 +245,14 @@ def test_a_true_claim_is_never_refuted(path):
     assert results
     got = [(r.entry, str(r.verdict), r.message) for r in results]
     assert all(str(r.verdict) != "refuted" for r in results), got
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", ["cvc5", "yices"])
+def test_no_probe_is_proved_with_the_other_solvers(solver):
+    # the barrier obligations go through the same SMT-LIB writer to every
+    # back end: none of them may accept one of these false claims
+    options = Options(timeout=3.0, search=0, bmc_depth=0, sanity=False, solver=solver)
+    proved = [(p.name, r.entry) for p in PROBES for r in checker.check_file(str(p), options=options)
+              if str(r.verdict) == "proved"]
+    assert not proved, proved
