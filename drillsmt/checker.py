@@ -42,7 +42,7 @@ from .frontend.walk import substitute
 from .logic import evaluate
 from .logic.obligations import Obligation, flatten
 from .logic.rules import ObligationGenerator
-from .results import SolverResult, Value
+from .results import BUDGET, SolverResult, Value
 from .verdict import Counterexample, EntryResult, ObligationResult, Sanity, SanityItem, Verdict
 
 __all__ = ["Options", "SolverPool", "ReplayBudget", "check_file", "check_text", "check_entry",
@@ -220,9 +220,11 @@ def check_entry(file: str, text: str, archive: ir.Archive, entry: ir.Entry,
     if composite.wanted(model.problem):
         # modalities under connectives, diamonds, x': decomposed into
         # sequents whose modal atoms come back here (check_model)
+        session = z3backend.Session()
         return composite.check(file, entry.name, model, options, pool, t0,
                                lambda m: check_model(file, text, archive, entry.name, m,
-                                                     options, pool))
+                                                     options, pool),
+                               lambda ob, seconds: solve_all([ob], seconds, session, pool)[0])
     return check_model(file, text, archive, entry.name, model, options, pool, t0)
 
 
@@ -277,7 +279,6 @@ def check_model(file: str, text: str, archive: ir.Archive, name: str, model,
                    timeout=timeout, seed=z3backend.SEED)
 
 
-BUDGET = "budget"      # the reason of what --max-seconds left undecided
 
 
 def _solve_goals(goals, timeout: float, session, pool: SolverPool, cache=None,

@@ -50,7 +50,7 @@ from .frontend.walk import conj, dl_free_vars, free_symbols, has_modality, nodes
 from .logic import evaluate, modal
 from .logic.obligations import Obligation
 from .logic.sequent import Sequent, TooMany, refutes, sequents
-from .results import Value
+from .results import BUDGET, Value
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict, Witness
 
 # the composite checker's own queries that only look for states and starts
@@ -98,9 +98,10 @@ def _closed(f: ir.Formula, state: Dict[str, Fraction]) -> ir.Formula:
 
 
 class _Composite:
-    def __init__(self, file, name, model, options: opts.Options, subcheck: Callable):
+    def __init__(self, file, name, model, options: opts.Options, subcheck: Callable,
+                 solve: Callable):
         self.file, self.name, self.model, self.options = file, name, model, options
-        self.subcheck = subcheck
+        self.subcheck, self.solve = subcheck, solve
         self.timeout = options.timeout
         self.results: List[ObligationResult] = []
         self.notes: List[str] = []
@@ -121,10 +122,14 @@ class _Composite:
         self.count += 1
         ob = Obligation(id=f"C{self.count}", rule=rule, branch=branch,
                         hypotheses=tuple(hyps), goal=goal)
-        r = z3backend.check_valid(tuple(hyps), goal, self.timeout)
-        self.results.append(ObligationResult(obligation=ob, status=r.status, seconds=r.seconds,
-                                             reason=r.reason, model=r.model, solver=r.solver,
-                                             approximate=r.approximate))
+        left = self.options.left()
+        if left == 0:         # --max-seconds spent: not asked, so not known
+            r = ObligationResult(obligation=ob, status="unknown", seconds=0.0, reason=BUDGET)
+        else:
+            # through the run's solver pool, as every other obligation: the
+            # worker's hard limits, the chosen solver, portfolio cross-checks
+            r = self.solve(ob, self.timeout if left is None else min(self.timeout, left))
+        self.results.append(r)
         self._approximate = r.approximate
         if r.status == "unknown":
             self.unknown.append(f"{rule} on {branch}: {r.reason}")
@@ -359,7 +364,8 @@ class _Composite:
     def nested(self, problem: ir.Formula) -> EntryResult:
         """A composite check of ``problem`` inside this one (quantifier
         instances, quantified atoms at a state); what it tried is kept."""
-        inner = _Composite(self.file, self.name, self.model, self.options, self.subcheck)
+        inner = _Composite(self.file, self.name, self.model, self.options, self.subcheck,
+                           self.solve)
         inner.depth = self.depth + 1
         inner.count = self.count
         inner._subs = self._subs
@@ -624,11 +630,12 @@ def _show(f, width: int = 60) -> str:
 
 
 def check(file: str, name: str, model, options: opts.Options, pool, t0: float,
-          subcheck: Callable) -> EntryResult:
+          subcheck: Callable, solve: Callable) -> EntryResult:
     """The verdict of a Problem that ``wanted`` says is composite.
     ``subcheck(model)``: the ordinary pipeline on a model (a box under
-    first-order assumptions)."""
-    c = _Composite(file, name, model, options, subcheck)
+    first-order assumptions); ``solve(obligation, seconds)``: its
+    ObligationResult, from the run's solver pool."""
+    c = _Composite(file, name, model, options, subcheck, solve)
     try:
         return c.run(model.problem, t0)
     except Unsupported as e:

@@ -22,7 +22,7 @@ import sys
 import time
 from typing import Optional
 
-BUDGET = "budget"     # the reason given for what the budget left undecided
+from .results import BUDGET  # noqa: F401 - the reason given for what the budget left undecided
 
 
 def shown(json_output: bool = False, stream=None) -> bool:

@@ -24,6 +24,9 @@ from fractions import Fraction
 from typing import Optional, Tuple
 
 
+BUDGET = "budget"     # the reason given for what --max-seconds left undecided
+
+
 class Verdict(enum.IntEnum):
     """An entry's verdict, ordered by precedence: when an archive's entries
     are summarised, the highest verdict present decides the exit code."""

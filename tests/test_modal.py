@@ -284,3 +284,30 @@ def test_x_prime_in_an_ode_annotation_stays_with_the_box_rules():
     assert not composite.wanted(f)
     r = result("x >= 0 -> [{x' = 1 & true}@invariant(x' = 1 -> x >= old(x))]x >= 0", ("x",))
     assert r.verdict != Verdict.REFUTED and "differential symbol in" not in r.message
+
+
+def test_composite_queries_go_through_the_runs_solver_pool():
+    # the composite checker's own first-order questions are obligations of
+    # the run like any other: the chosen solver answers them (in its worker
+    # process, with its hard limits), and a spent --max-seconds leaves them
+    # unknown (budget), never valid
+    import time
+    from drillsmt.backends import solvers
+    text = ('ArchiveEntry "t"\nProgramVariables Real x; End.\n'
+            'Problem x = 0 -> <x := x + 1;>x > 0 & [x := x + 2;]x > 1 End.\nEnd.\n')
+    [r] = check_text(text, options=OPTS)
+    assert r.verdict == Verdict.PROVED
+    composite = [o for o in r.obligations if o.obligation.id.startswith("C")]
+    assert composite and all(o.solver.startswith("z3") for o in composite)
+    if not solvers.missing("cvc5"):
+        [r] = check_text(text, options=Options(timeout=5, search=0, synthesis=False,
+                                               solver="cvc5"))
+        composite = [o for o in r.obligations if o.obligation.id.startswith("C")]
+        assert r.verdict == Verdict.PROVED
+        assert composite and all(o.solver.startswith("cvc5") for o in composite)
+    from drillsmt import composite as comp
+    asked = []
+    c = comp._Composite("f", "t", None, Options(timeout=5, deadline=time.monotonic() - 1),
+                        None, lambda ob, s: asked.append(ob))
+    status, _ = c.valid((), ir.TrueF(), "first order", "b")
+    assert status == "unknown" and not asked and c.results[0].reason == "budget"
