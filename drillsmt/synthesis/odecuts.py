@@ -209,11 +209,15 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
     tiers[0] += _first_integrals(field_, clock, ev)
     tiers[0] += _polynomial_integrals(field_, clock, ev)
     tag(tiers[0], "first integrals or hinted cuts")
-    tiers[0] += tag(_darboux_cuts(field_, clock, ev, dom + list(ctx.targets) + list(ctx.hints)),
+    tiers[0] += tag(_darboux_cuts(field_, clock, ev, dom + list(ctx.targets) + list(ctx.hints),
+                                  _subterm_polys(ode, ev)),
                     "Darboux polynomials")
+    tiers[0] += tag(_line_cuts(field_, clock, ev), "invariant lines")
     tiers[1] += tag(_bounds(field_, clock, ev, signs, static_lo, static_hi),
                     "bound cuts in time")
     if ctx.barrier is not None:
+        tiers[1] += tag(_level_cuts(field_, clock, ev, ctx.barrier, ode.domain),
+                        "level sets of integrals and Lyapunov shapes")
         tiers[1] += tag(_barriers(field_, clock, ev, ctx.barrier, ode.domain),
                         "barrier certificates (LP)")
     tiers[2] += _surfaces(dom, ev)
@@ -409,12 +413,65 @@ def _barriers(field_, clock, ev, problem, domain) -> List[ir.Formula]:
 MAX_DARBOUX = 6         # Darboux polynomials per ODE (five sign cuts each)
 
 
-def _darboux_cuts(field_, clock, ev, formulas) -> List[ir.Formula]:
+def _subterm_polys(ode: ir.ODE, ev) -> list:
+    """The factors of the products written in the right-hand sides
+    (``x^7*(x^4 + 2*y^2 - 10)``: the second is a Darboux candidate that
+    expanding the field hides)."""
+    from ..frontend.walk import nodes
+    out = []
+    for _, rhs in ode.eqs:
+        for n in nodes(rhs):
+            if isinstance(n, ir.BinOp) and n.op == "*":
+                for t in (n.left, n.right):
+                    if isinstance(t, ir.BinOp) and t.op in ("+", "-") and free_symbols(t) & ev:
+                        try:
+                            out.append(sympy.expand(to_sympy(t, ev)))
+                        except NotDifferentiable:
+                            continue
+    return out[:8]
+
+
+def _sign_cuts(p, clock) -> List[ir.Formula]:
+    try:
+        t = to_ir(p, clock)
+    except NotDifferentiable:
+        return []
+    return [ir.Cmp(op, t, ZERO) for op in ("=", ">", "<", ">=", "<=")]
+
+
+def _line_cuts(field_, clock, ev) -> List[ir.Formula]:
+    """The five sign cuts of each invariant line (``levelsets``)."""
+    from .levelsets import invariant_lines
+    out = []
+    for p in invariant_lines(field_, clock):
+        out += _sign_cuts(p, clock)
+    return out
+
+
+MAX_LEVELS = 10
+
+
+def _level_cuts(field_, clock, ev, problem, domain) -> List[ir.Formula]:
+    """``F <= c``, ``F >= c``, ``F = c`` for the level sets of ``levelsets``."""
+    from .levelsets import level_cuts
+    pre, post = problem
+    out = []
+    for f, op, c in level_cuts(field_, clock, pre, post, domain, lambda t: to_sympy(t, ev)):
+        try:
+            out.append(ir.Cmp(op, to_ir(f, clock), to_ir(sympy.sympify(c), clock)))
+        except NotDifferentiable:
+            continue
+        if len(out) >= MAX_LEVELS:
+            break
+    return out
+
+
+def _darboux_cuts(field_, clock, ev, formulas, extra=()) -> List[ir.Formula]:
     """``p = 0``, ``p > 0``, ``p < 0``, ``p >= 0``, ``p <= 0`` for the Darboux
     polynomials p of the field (``darboux``): whichever holds at the start
     is kept by the flow, the others fail their dI init and are dropped."""
     from .darboux import darboux, polynomials_of
-    polys = polynomials_of(formulas, lambda t: to_sympy(t, ev))
+    polys = polynomials_of(formulas, lambda t: to_sympy(t, ev)) + list(extra)
     out = []
     for p in darboux(field_, clock, polys)[:MAX_DARBOUX]:
         try:

@@ -25,6 +25,7 @@ STARTS = 24             # sampled initial states
 STEPS = 60              # Runge-Kutta steps per run
 HORIZON = 1.0           # simulated time per run
 MARGIN = 1e-6
+ACCURACY = 1e-8     # step-doubling error at which a run stops
 
 
 def _placeheld(f: ir.Formula) -> ir.Formula:
@@ -123,13 +124,19 @@ def keep(cands: List[ir.Formula], field_, clock: str, ghost: bool, pre, domain,
     y = starts.copy()
     alive = np.ones(len(y), bool)
     with np.errstate(all="ignore"):
-        for k in range(1, STEPS + 1):
+        def rk4(y, h):
             k1 = f(y)
             k2 = f(y + h / 2 * k1)
             k3 = f(y + h / 2 * k2)
             k4 = f(y + h * k3)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        for k in range(1, STEPS + 1):
+            full = rk4(y, h)
+            y = rk4(rk4(y, h / 2), h / 2)
             ok = np.all(np.isfinite(y), axis=1) & np.all(np.abs(y) < 1e6, axis=1)
+            # a run whose step is not accurate (a fast or exploding flow)
+            # stops there: its inaccurate states would drop true cuts
+            ok &= np.all(np.abs(full - y) <= ACCURACY * (1.0 + np.abs(y)), axis=1)
             try:
                 ok &= dom_p([y[:, i] for i in range(len(gens))])
             except Exception:
