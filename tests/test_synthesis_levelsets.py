@@ -6,6 +6,7 @@ false formula, and the proposals are the same on every run.
 
 from __future__ import annotations
 
+import pytest
 import sympy
 
 from conftest import problem
@@ -99,3 +100,49 @@ def test_level_proposals_are_deterministic():
     assert runs[0] == runs[1] and runs[0]
     # the conserved quantity's level lies between the two discs
     assert any(f == Y ** 2 - X ** 2 and op == "<=" and 109 < c < 112 for f, op, c in runs[0])
+
+
+# ------------------------------------------------------------ loop invariants
+BALL = ("Real x; Real v; Real H; Real g; Real c;",
+        "x>=0 & x=H & v=0 & g>0 & 1>=c&c>=0 -> "
+        "[{{x'=v,v'=-g&x>=0}{?x=0; v:=-c*v; ++ ?x!=0;}}*@invariant(x>=0)](x>=0 & x<=H)")
+
+
+def test_the_conserved_energy_gives_the_bouncing_ball_invariant():
+    # the written invariant is too weak: with annotations ignored, the
+    # energy 2*g*x + v^2 at most its initial value (with the postcondition)
+    r = _one(problem(*BALL), ignore_annotations=True)
+    assert r.verdict == Verdict.PROVED, r.message
+    assert any("loop invariant" in n and "v^2" in n for n in r.notes), r.notes
+
+
+def test_an_inward_boundary_gives_the_ping_pong_invariant():
+    text = problem("Real x; Real v; Real g; Real c; Real f;",
+                   "0<=x&x<=5 & v<=0 & g>0 & 1>=c&c>=0 & f>=0 -> "
+                   "[{{ {x'=v,v'=-g&x>=0&x<=5}++{x'=v,v'=-g&x>=5} }"
+                   "{?x=0; v:=-c*v; ++ ?(4<=x&x<=5&v>=0); v:=-f*v; ++ ?(x!=0&x<4|x>5);}}*]"
+                   "(0<=x&x<=5)")
+    r = _one(text)
+    assert r.verdict == Verdict.PROVED, r.message
+    assert any("x = 5 -> v <= 0" in n for n in r.notes), r.notes
+
+
+@pytest.mark.slow
+def test_forced_wrong_loop_invariants_never_prove_a_false_formula(monkeypatch):
+    # the ball bounces back up with c = 2 (more energy each time): x <= H is
+    # false; a proposer insisting on the energy bound hands it to the rules
+    from drillsmt.synthesis import loops
+    wrong = [parse_formula("2*g*x + v^2 <= 2*g*H & x >= 0 & x <= H"),
+             parse_formula("x <= H"), parse_formula("x >= 0 & x <= H")]
+    monkeypatch.setattr(loops, "propose", lambda *a, **k: list(wrong))
+    text = problem("Real x; Real v; Real H; Real g; Real c;",
+                   "x>=0 & x=H & v=0 & g>0 & c=2 -> "
+                   "[{{x'=v,v'=-g&x>=0}{?x=0; v:=-c*v; ++ ?x!=0;}}*](x>=0 & x<=H)")
+    assert _one(text).verdict != Verdict.PROVED
+    assert _one(text, ignore_annotations=True).verdict != Verdict.PROVED
+
+
+def test_loop_proposals_are_deterministic():
+    runs = [_one(problem(*BALL), ignore_annotations=True) for _ in range(2)]
+    assert [r.verdict for r in runs] == [Verdict.PROVED] * 2
+    assert runs[0].notes == runs[1].notes

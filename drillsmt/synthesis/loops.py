@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import List, Optional
 
 from ..frontend import ir
-from ..frontend.walk import bound_vars, conj, conjuncts, free_symbols, nodes
+from ..frontend.walk import bound_vars, conj, conjuncts, free_symbols, nodes, substitute
 
 
 def _dedup(fs):
@@ -53,8 +53,140 @@ def propose(loop: ir.Loop, post: Optional[ir.Formula], assumptions, hints) -> Li
     state_pre = [c for c in pre if free_symbols(c) & changed]
     combos = [posts + state_pre, posts + doms, posts + state_pre + doms, pre + posts + doms,
               state_pre + doms]
+    # the precondition's state facts without its equalities on the loop's
+    # variables (an initial value, ``em = emOff``, that the body reassigns)
+    loose = [c for c in state_pre
+             if not (isinstance(c, ir.Cmp) and c.op == "=" and free_symbols(c) & changed)]
+    if loose and len(loose) < len(state_pre):
+        out.append(conj(_dedup(posts + loose)))
+        out.append(conj(_dedup(loose)))
+    # conserved quantities and inward boundaries first: each candidate
+    # costs its obligations, and these are the specific ones
+    try:
+        out += _conserved(loop, pre, posts, doms, changed)
+    except Exception:       # a proposer bug loses these proposals, nothing else
+        pass
     for c in combos:
         c = _dedup(c)
         if c:
             out.append(conj(c))
     return _dedup(out)
+
+
+MAX_INTEGRALS = 2
+
+
+def _odes(loop: ir.Loop) -> list:
+    return [n for n in nodes(loop.body) if isinstance(n, ir.ODE)]
+
+
+def _start_values(pre, changed) -> dict:
+    """x -> its value at the start, where the precondition pins a loop
+    variable to a term free of the loop's variables (``x = H``, ``v = 0``)."""
+    out = {}
+    for c in pre:
+        if not (isinstance(c, ir.Cmp) and c.op == "="):
+            continue
+        for a, b in ((c.left, c.right), (c.right, c.left)):
+            if isinstance(a, ir.Var) and a.name in changed and a.name not in out \
+                    and not (free_symbols(b) & changed):
+                out[a.name] = b
+                break
+    return out
+
+
+def _conserved(loop, pre, posts, doms, changed) -> List[ir.Formula]:
+    """Invariants from the conserved quantities of the loop's ODEs: a
+    polynomial first integral E of every ODE of the body (``2*g*x + v^2``
+    for ``x' = v, v' = -g``), at most its value E0 at the start, where the
+    precondition pins the state (the jumps may only lower it: the bouncing
+    ball's ``v := -c*v``), or equal to it; with the postcondition and the
+    domains. And the boundaries of the postcondition and domain atoms
+    crossed inwards only (``x = 5 -> v <= 0`` for ``x <= 5``, ``x' = v``)."""
+    import sympy
+    from ..logic.lie import NotDifferentiable, from_sympy, to_sympy
+    from . import odecuts
+    odes = _odes(loop)
+    if not odes:
+        return []
+    out: List[ir.Formula] = []
+    fields = []
+    for a in odes:
+        ev = frozenset(x for x, _ in a.eqs)
+        try:
+            fields.append({x: sympy.expand(to_sympy(rhs, ev)) for x, rhs in a.eqs})
+        except NotDifferentiable:
+            return []
+    clock = "t#loop"
+    integrals = [c for c in odecuts._polynomial_integrals(fields[0], clock, frozenset(fields[0]))
+                 if isinstance(c, ir.Cmp)]
+    start = _start_values(pre, changed)
+    levels = []
+    for c in integrals[:MAX_INTEGRALS]:
+        e = c.left          # E = old(E): E in the variables' own names
+        try:
+            se = sympy.expand(to_sympy(e, frozenset(fields[0])))
+        except NotDifferentiable:
+            continue
+        # conserved by every ODE of the body
+        if any(sympy.expand(sum(sympy.diff(se, sympy.Symbol(x, real=True)) * f
+                                for x, f in fld.items())) != 0 for fld in fields[1:]):
+            continue
+        if not (free_symbols(e) <= set(start) | (free_symbols(e) - changed)):
+            continue
+        e0 = substitute(e, {x: start[x] for x in free_symbols(e) & set(start)})
+        try:        # tidied: 0^2/2/g + H is H
+            e0 = from_sympy(sympy.simplify(to_sympy(e0, frozenset())))
+        except NotDifferentiable:
+            pass
+        levels.append((e, e0))
+    # the domain facts every ODE of the body keeps (a choice of ODEs: only
+    # those they share)
+    doms = [d for d in doms if all(a.domain is not None and d in conjuncts(a.domain)
+                                   for a in odes)]
+    bounds = _inward(fields[0], posts + doms, changed)
+    for op in ("<=", "="):
+        js = [ir.Cmp(op, e, e0) for e, e0 in levels]
+        if not js:
+            break
+        out.append(conj(_dedup(js + posts + doms)))
+        out.append(conj(_dedup(js + doms)))
+    if bounds:
+        out.append(conj(_dedup(posts + doms + bounds)))
+        out.append(conj(_dedup(posts + bounds)))
+        if len(bounds) > 1:
+            # Houdini without a solver: each boundary alone as well
+            out += [conj(_dedup(posts + [b])) for b in bounds]
+    return out
+
+
+def _inward(field_, atoms, changed) -> List[ir.Formula]:
+    """``p = q -> (p - q)' <= 0`` for an atom ``p <= q`` of evolving
+    variables (the flow leaves its boundary inwards only), ``>= 0`` for
+    ``p >= q``: the Lie derivative along ``field_``."""
+    import sympy
+    from ..logic.lie import NotDifferentiable, to_sympy, from_sympy
+    out = []
+    ev = frozenset(field_)
+    for a in atoms:
+        if not (isinstance(a, ir.Cmp) and a.op in ("<=", ">=", "<", ">")
+                and free_symbols(a) & ev):
+            continue
+        try:
+            d = sympy.expand(to_sympy(a.left, ev) - to_sympy(a.right, ev))
+        except NotDifferentiable:
+            continue
+        lie = sympy.expand(sum(sympy.diff(d, sympy.Symbol(x, real=True)) * f
+                               for x, f in field_.items()))
+        if lie == 0 or lie.is_number:
+            continue
+        try:
+            t = from_sympy(lie)
+        except NotDifferentiable:
+            continue
+        op = "<=" if a.op in ("<=", "<") else ">="
+        out.append(ir.Imply(ir.Cmp("=", a.left, a.right), ir.Cmp(op, t, ZERO)))
+    return out
+
+
+ZERO = ir.Number(__import__("fractions").Fraction(0))
