@@ -118,45 +118,74 @@ def _conserved(loop, pre, posts, doms, changed) -> List[ir.Formula]:
         except NotDifferentiable:
             return []
     clock = "t#loop"
-    integrals = [c for c in odecuts._polynomial_integrals(fields[0], clock, frozenset(fields[0]))
-                 if isinstance(c, ir.Cmp)]
+    # the integrals of the field, then (where there are none) of the field
+    # without one of its constants (the aerodynamic ball's drag r: then
+    # 2*g*x + v^2 only decreases, and only ``E <= E0`` is proposed)
+    found = [(c, True) for c in odecuts._polynomial_integrals(fields[0], clock,
+                                                               frozenset(fields[0]))]
+    if not found:
+        consts = sorted({s.name for f in fields[0].values() for s in f.free_symbols}
+                        - set(fields[0]))
+        for k in consts[:3]:
+            zeroed = {x: sympy.expand(f.subs(sympy.Symbol(k, real=True), 0))
+                      for x, f in fields[0].items()}
+            if all(f == 0 for f in zeroed.values()):
+                continue
+            found += [(c, False) for c in odecuts._polynomial_integrals(
+                zeroed, clock, frozenset(fields[0]))]
     start = _start_values(pre, changed)
     levels = []
-    for c in integrals[:MAX_INTEGRALS]:
+    for c, exact in found[:MAX_INTEGRALS]:
+        if not isinstance(c, ir.Cmp):
+            continue
         e = c.left          # E = old(E): E in the variables' own names
         try:
             se = sympy.expand(to_sympy(e, frozenset(fields[0])))
         except NotDifferentiable:
             continue
-        # conserved by every ODE of the body
-        if any(sympy.expand(sum(sympy.diff(se, sympy.Symbol(x, real=True)) * f
-                                for x, f in fld.items())) != 0 for fld in fields[1:]):
-            continue
-        if not (free_symbols(e) <= set(start) | (free_symbols(e) - changed)):
-            continue
-        e0 = substitute(e, {x: start[x] for x in free_symbols(e) & set(start)})
-        try:        # tidied: 0^2/2/g + H is H
-            e0 = from_sympy(sympy.simplify(to_sympy(e0, frozenset())))
-        except NotDifferentiable:
-            pass
-        levels.append((e, e0))
+        # conserved by every ODE of the body (else only an upper bound)
+        exact = exact and not any(
+            sympy.expand(sum(sympy.diff(se, sympy.Symbol(x, real=True)) * f
+                             for x, f in fld.items())) != 0 for fld in fields[1:])
+        for at in _starts(free_symbols(e) & changed, start, pre, changed):
+            e0 = substitute(e, at)
+            try:        # tidied: 0^2/2/g + H is H
+                e0 = from_sympy(sympy.simplify(to_sympy(e0, frozenset())))
+            except NotDifferentiable:
+                pass
+            levels.append((e, e0, exact and all(x in start for x in at)))
     # the domain facts every ODE of the body keeps (a choice of ODEs: only
     # those they share)
     doms = [d for d in doms if all(a.domain is not None and d in conjuncts(a.domain)
                                    for a in odes)]
     bounds = _inward(fields[0], posts + doms, changed)
-    for op in ("<=", "="):
-        js = [ir.Cmp(op, e, e0) for e, e0 in levels]
-        if not js:
-            break
-        out.append(conj(_dedup(js + posts + doms)))
-        out.append(conj(_dedup(js + doms)))
+    for e, e0, exact in levels:
+        for op in ("<=", "=") if exact else ("<=",):
+            j = ir.Cmp(op, e, e0)
+            out.append(conj(_dedup([j] + posts + doms)))
+            out.append(conj(_dedup([j] + doms)))
     if bounds:
         out.append(conj(_dedup(posts + doms + bounds)))
         out.append(conj(_dedup(posts + bounds)))
         if len(bounds) > 1:
             # Houdini without a solver: each boundary alone as well
             out += [conj(_dedup(posts + [b])) for b in bounds]
+    return out
+
+
+def _starts(xs, start, pre, changed) -> list:
+    """Substitutions of start values for the variables ``xs``: the pinned
+    ones, and for each of the others a bound the precondition gives it
+    (``x <= H``: E at most its value at the highest start), at most four."""
+    out = [{x: start[x] for x in xs if x in start}]
+    for x in sorted(xs - set(start)):
+        bounds = []
+        for c in pre:
+            if isinstance(c, ir.Cmp) and c.op in ("<=", ">=", "<", ">"):
+                for a, b in ((c.left, c.right), (c.right, c.left)):
+                    if isinstance(a, ir.Var) and a.name == x and not (free_symbols(b) & changed):
+                        bounds.append(b)
+        out = [dict(s, **{x: b}) for s in out for b in bounds][:4]
     return out
 
 
