@@ -217,19 +217,19 @@ class Synthesizer:
 
     # ----------------------------------------------------------- loops
     def loop_invariants(self, a: ir.Loop, post: Optional[ir.Formula], assumptions) -> list:
-        """Candidate invariants for a loop; from the second tier on (first
-        the rules' own candidates, the postcondition and the precondition,
-        with the ODE cuts of the first tier: each candidate multiplies the
-        body's obligations), or at once when the Tactic names some."""
-        if self.tier < 1 and not self.hints.invariants:
-            return []
-        hit = self._loops.get(id(a))
+        """Candidate invariants for a loop: in the first tier only the
+        specific ones (``loops.propose``'s conserved quantities and inward
+        boundaries: each candidate multiplies the body's obligations), the
+        generic combinations from the second tier on, or all at once when
+        the Tactic names some."""
+        specific = self.tier < 1 and not self.hints.invariants
+        hit = self._loops.get((id(a), specific))
         if hit is None:
             try:
-                cands = loops.propose(a, post, assumptions, self.hints.invariants)
+                cands = loops.propose(a, post, assumptions, self.hints.invariants, specific)
             except Exception:        # a proposer bug loses its proposals, nothing else
                 cands = []
-            hit = self._loops[id(a)] = (a, [(f"synthesised loop invariant "
+            hit = self._loops[(id(a), specific)] = (a, [(f"synthesised loop invariant "
                                              f"@invariant({printer.formula(j)})", j)
                                             for j in cands])
             for label, _ in hit[1]:

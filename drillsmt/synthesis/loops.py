@@ -15,18 +15,46 @@ from ..frontend import ir
 from ..frontend.walk import bound_vars, conj, conjuncts, free_symbols, nodes, substitute
 
 
-def _dedup(fs):
+def _atom_key(f):
+    """``f`` up to the way a comparison is written (``0 <= x``, ``x >= 0``)."""
     from ..frontend import printer
-    seen, out = set(), []
+    if isinstance(f, ir.Cmp) and f.op in ("<=", "<", ">=", ">", "="):
+        try:
+            import sympy
+            from ..logic.lie import to_sympy
+            d = sympy.expand(to_sympy(f.left) - to_sympy(f.right))
+        except Exception:
+            return printer.formula(f)
+        if f.op in (">=", ">"):
+            return ({">=": "<=", ">": "<"}[f.op], -d)
+        if f.op == "=":
+            return ("=", min(d, -d, key=sympy.default_sort_key))
+        return (f.op, d)
+    return printer.formula(f)
+
+
+def _key(f):
+    return frozenset(_atom_key(c) for c in conjuncts(f))
+
+
+def _dedup(fs, skip=()):
+    """``fs`` without repeats up to the order of conjuncts and the way
+    their comparisons are written (and without those of ``skip``)."""
+    seen, out = {_key(f) for f in skip}, []
     for f in fs:
-        k = printer.formula(f)
+        k = _atom_key(f) if not isinstance(f, ir.And) else _key(f)
         if k not in seen:
             seen.add(k)
             out.append(f)
     return out
 
 
-def propose(loop: ir.Loop, post: Optional[ir.Formula], assumptions, hints) -> List[ir.Formula]:
+def propose(loop: ir.Loop, post: Optional[ir.Formula], assumptions, hints,
+            specific: bool = False) -> List[ir.Formula]:
+    """The candidates, strongest first; ``specific``: only those from the
+    loop's own structure (conserved quantities, inward boundaries, the
+    precondition without its initial values), which are offered from the
+    first Houdini round on, before the generic combinations."""
     changed = bound_vars(loop.body)
     pre = [c for a in assumptions for c in conjuncts(a)]
     posts = conjuncts(post) if post is not None else []
@@ -55,6 +83,7 @@ def propose(loop: ir.Loop, post: Optional[ir.Formula], assumptions, hints) -> Li
               state_pre + doms]
     # the precondition's state facts without its equalities on the loop's
     # variables (an initial value, ``em = emOff``, that the body reassigns)
+    first = len(out)
     loose = [c for c in state_pre
              if not (isinstance(c, ir.Cmp) and c.op == "=" and free_symbols(c) & changed)]
     if loose and len(loose) < len(state_pre):
@@ -66,11 +95,16 @@ def propose(loop: ir.Loop, post: Optional[ir.Formula], assumptions, hints) -> Li
         out += _conserved(loop, pre, posts, doms, changed)
     except Exception:       # a proposer bug loses these proposals, nothing else
         pass
+    if specific:
+        out = out[first:]
+        combos = []
     for c in combos:
         c = _dedup(c)
         if c:
             out.append(conj(c))
-    return _dedup(out)
+    # the rules try the postcondition and the precondition themselves
+    return [conj(_dedup(conjuncts(j))) for j in
+            _dedup(out, skip=[f for f in (post, conj(pre) if pre else None) if f is not None])]
 
 
 MAX_INTEGRALS = 2
@@ -159,18 +193,21 @@ def _conserved(loop, pre, posts, doms, changed) -> List[ir.Formula]:
     doms = [d for d in doms if all(a.domain is not None and d in conjuncts(a.domain)
                                    for a in odes)]
     bounds = _inward(fields[0], posts + doms, changed)
-    for e, e0, exact in levels:
-        for op in ("<=", "=") if exact else ("<=",):
+    # where the precondition pins the state, the integral's levels first;
+    # then the inward boundaries; then the levels at the precondition's bounds
+    late = []
+    for e, e0, pinned in levels:
+        for op in ("<=", "=") if pinned else ("<=",):
             j = ir.Cmp(op, e, e0)
-            out.append(conj(_dedup([j] + posts + doms)))
-            out.append(conj(_dedup([j] + doms)))
+            (out if pinned else late).append(conj(_dedup([j] + posts + doms)))
+            (out if pinned else late).append(conj(_dedup([j] + doms)))
     if bounds:
         out.append(conj(_dedup(posts + doms + bounds)))
         out.append(conj(_dedup(posts + bounds)))
         if len(bounds) > 1:
             # Houdini without a solver: each boundary alone as well
             out += [conj(_dedup(posts + [b])) for b in bounds]
-    return out
+    return out + late
 
 
 def _starts(xs, start, pre, changed) -> list:
@@ -195,7 +232,7 @@ def _inward(field_, atoms, changed) -> List[ir.Formula]:
     ``p >= q``: the Lie derivative along ``field_``."""
     import sympy
     from ..logic.lie import NotDifferentiable, to_sympy, from_sympy
-    out = []
+    out, seen = [], set()
     ev = frozenset(field_)
     for a in atoms:
         if not (isinstance(a, ir.Cmp) and a.op in ("<=", ">=", "<", ">")
@@ -214,6 +251,10 @@ def _inward(field_, atoms, changed) -> List[ir.Formula]:
         except NotDifferentiable:
             continue
         op = "<=" if a.op in ("<=", "<") else ">="
+        key = (d if op == "<=" else -d)     # 0 <= x and x >= 0: one boundary
+        if key in seen:
+            continue
+        seen.add(key)
         out.append(ir.Imply(ir.Cmp("=", a.left, a.right), ir.Cmp(op, t, ZERO)))
     return out
 
