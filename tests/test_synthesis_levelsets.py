@@ -80,8 +80,8 @@ def test_forced_wrong_levels_never_prove_a_false_formula(monkeypatch):
     # that would give it (x^2 + y^2 <= 1/4: false at the start; x >= -1/2
     # itself: not kept) must fail in the rules
     monkeypatch.setattr(levelsets, "level_cuts", lambda *a, **k: [
-        (X ** 2 + Y ** 2, "<=", sympy.Rational(1, 4)), (X, ">=", sympy.Rational(-1, 2)),
-        (X ** 2 + Y ** 2, "=", ONE)])
+        (X ** 2 + Y ** 2, "<=", sympy.Rational(1, 4), True), (X, ">=", sympy.Rational(-1, 2), False),
+        (X ** 2 + Y ** 2, "=", ONE, True)])
     monkeypatch.setattr(levelsets, "invariant_lines", lambda *a, **k: [X + 1, Y])
     # and the simulated runs, which would drop them first, keep everything
     monkeypatch.setattr(sampling, "keep", lambda cands, *a, **k: [True] * len(cands))
@@ -99,7 +99,8 @@ def test_level_proposals_are_deterministic():
             for _ in range(2)]
     assert runs[0] == runs[1] and runs[0]
     # the conserved quantity's level lies between the two discs
-    assert any(f == Y ** 2 - X ** 2 and op == "<=" and 109 < c < 112 for f, op, c in runs[0])
+    assert any(f == Y ** 2 - X ** 2 and op == "<=" and 109 < c < 112 and integral
+               for f, op, c, integral in runs[0])
 
 
 # ------------------------------------------------------------ loop invariants

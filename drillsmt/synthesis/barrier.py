@@ -166,7 +166,7 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
             q = [Fraction(float(v / big)).limit_denominator(den) for v in c]
             b = sympy.expand(sum(sympy.Rational(f.numerator, f.denominator) * m
                                  for f, m in zip(q, monos)))
-            if b != 0 and b not in out:
+            if b.free_symbols and b not in out:     # a constant separates nothing
                 out.append(b)
     return out
 

@@ -39,7 +39,7 @@ from ..frontend import ir
 from ..frontend.walk import conjuncts, free_symbols
 
 SEED = 2
-SAMPLES = 20000         # states drawn from the sampling box
+SAMPLES = 10000         # states drawn from the sampling box
 MAX_VARS = 4
 MAX_DEGREE = 4          # first integrals in at most two variables (three: degree 3)
 MAX_MONOMIALS = 35
@@ -192,8 +192,8 @@ def _nice(v: float, up: bool, room: float) -> Optional[sympy.Rational]:
     return None
 
 
-CLIMB_STEPS = 120       # hill-climbing steps towards an extreme of F on a sampled set
-CLIMBERS = 32
+CLIMB_STEPS = 80       # hill-climbing steps towards an extreme of F on a sampled set
+CLIMBERS = 16
 
 
 def _extreme(fn, inside, pts, biggest: bool, step: float, rng) -> float:
@@ -241,8 +241,10 @@ def _point(pre, gens, to_sympy) -> Optional[Dict[object, object]]:
 
 
 def level_cuts(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Formula],
-               domain: Optional[ir.Formula], to_sympy) -> List[Tuple[object, str, object]]:
-    """Candidate level sets (F, op, c) for cuts ``F op c`` (sympy F and c)."""
+               domain: Optional[ir.Formula], to_sympy) -> List[Tuple[object, str, object, bool]]:
+    """Candidate level sets (F, op, c, integral) for cuts ``F op c`` (sympy
+    F and c), those of the first integrals first (``integral`` says which:
+    dI proves them at once, the others rarely)."""
     nf = _numeric_field(field_, clock)
     if nf is None or post is None:
         return []
@@ -288,8 +290,8 @@ def level_cuts(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Form
         except Exception:
             return out
         if point is None and len(init) < 3:
-            # a small initial set: sample around its bounds (half the box's side / 50)
             return out
+    with np.errstate(all="ignore"):
         for f in funcs:
             fn = sympy.lambdify(gens, f, "numpy")
             vi = np.asarray(fn(*[init[:, i] for i in range(len(gens))]), float) \
@@ -325,4 +327,5 @@ def level_cuts(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Form
                 for c in cs:
                     if c is not None and (f, op, c) not in out:
                         out.append((f, op, c))
-    return out
+    return [c + (True,) for c in out if c[0] in integrals] + \
+        [c + (False,) for c in out if c[0] not in integrals]

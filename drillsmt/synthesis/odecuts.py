@@ -216,8 +216,13 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
     tiers[1] += tag(_bounds(field_, clock, ev, signs, static_lo, static_hi),
                     "bound cuts in time")
     if ctx.barrier is not None:
-        tiers[1] += tag(_level_cuts(field_, clock, ev, ctx.barrier, ode.domain),
-                        "level sets of integrals and Lyapunov shapes")
+        # the levels of first integrals with the first tier (dI proves them
+        # at once, and they spare the hard dW of ``E = old(E)``), the others later
+        levels = _level_cuts(field_, clock, ev, ctx.barrier, ode.domain)
+        tiers[0] += tag([c for c, integral in levels if integral],
+                        "level sets of first integrals")
+        tiers[1] += tag([c for c, integral in levels if not integral],
+                        "level sets of Lyapunov-like shapes")
         tiers[1] += tag(_barriers(field_, clock, ev, ctx.barrier, ode.domain),
                         "barrier certificates (LP)")
     tiers[2] += _surfaces(dom, ev)
@@ -428,7 +433,12 @@ def _subterm_polys(ode: ir.ODE, ev) -> list:
                             out.append(sympy.expand(to_sympy(t, ev)))
                         except NotDifferentiable:
                             continue
-    return out[:8]
+    # and the squared distance from the origin (x^2 + y^2 is Darboux
+    # wherever the field is a radial multiple plus a rotation)
+    xs = [sympy.Symbol(x, real=True) for x, _ in ode.eqs]
+    if 1 < len(xs) <= 4:
+        out.append(sum(x ** 2 for x in xs))
+    return out[:9]
 
 
 def _sign_cuts(p, clock) -> List[ir.Formula]:
@@ -452,13 +462,16 @@ MAX_LEVELS = 10
 
 
 def _level_cuts(field_, clock, ev, problem, domain) -> List[ir.Formula]:
-    """``F <= c``, ``F >= c``, ``F = c`` for the level sets of ``levelsets``."""
+    """(``F <= c``, ``F >= c`` or ``F = c``, F a first integral?) for the
+    level sets of ``levelsets``."""
     from .levelsets import level_cuts
     pre, post = problem
     out = []
-    for f, op, c in level_cuts(field_, clock, pre, post, domain, lambda t: to_sympy(t, ev)):
+    for f, op, c, integral in level_cuts(field_, clock, pre, post, domain,
+                                         lambda t: to_sympy(t, ev)):
         try:
-            out.append(ir.Cmp(op, to_ir(f, clock), to_ir(sympy.sympify(c), clock)))
+            out.append((ir.Cmp(op, to_ir(f, clock), to_ir(sympy.sympify(c), clock)),
+                        integral))
         except NotDifferentiable:
             continue
         if len(out) >= MAX_LEVELS:
