@@ -217,19 +217,19 @@ class Synthesizer:
 
     # ----------------------------------------------------------- loops
     def loop_invariants(self, a: ir.Loop, post: Optional[ir.Formula], assumptions) -> list:
-        """Candidate invariants for a loop: in the first tier only the
-        specific ones (``loops.propose``'s conserved quantities and inward
-        boundaries: each candidate multiplies the body's obligations), the
-        generic combinations from the second tier on, or all at once when
-        the Tactic names some."""
-        specific = self.tier < 1 and not self.hints.invariants
-        hit = self._loops.get((id(a), specific))
+        """Candidate invariants for a loop, by tier (``loops.propose``'s
+        stages: each candidate multiplies the body's obligations in every
+        round it is offered in): the levels of conserved quantities first,
+        then everything, then the generic combinations only; the hinted
+        ones from the first tier on when the Tactic names some."""
+        stage = min(self.tier, 2) if not self.hints.invariants else max(1, min(self.tier, 2))
+        hit = self._loops.get((id(a), stage))
         if hit is None:
             try:
-                cands = loops.propose(a, post, assumptions, self.hints.invariants, specific)
+                cands = loops.propose(a, post, assumptions, self.hints.invariants, stage)
             except Exception:        # a proposer bug loses its proposals, nothing else
                 cands = []
-            hit = self._loops[(id(a), specific)] = (a, [(f"synthesised loop invariant "
+            hit = self._loops[(id(a), stage)] = (a, [(f"synthesised loop invariant "
                                              f"@invariant({printer.formula(j)})", j)
                                             for j in cands])
             for label, _ in hit[1]:

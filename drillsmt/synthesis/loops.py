@@ -50,11 +50,13 @@ def _dedup(fs, skip=()):
 
 
 def propose(loop: ir.Loop, post: Optional[ir.Formula], assumptions, hints,
-            specific: bool = False) -> List[ir.Formula]:
-    """The candidates, strongest first; ``specific``: only those from the
-    loop's own structure (conserved quantities, inward boundaries, the
-    precondition without its initial values), which are offered from the
-    first Houdini round on, before the generic combinations."""
+            stage: int = 1) -> List[ir.Formula]:
+    """The candidates, strongest first, by ``stage`` (each candidate costs
+    the body's obligations in every Houdini round it is offered in, so the
+    specific ones are offered in few rounds): 0, only the levels of
+    conserved quantities; 1, the written, hinted, specific (conserved
+    quantities, inward boundaries, the precondition without its initial
+    values) and generic combinations; 2 and on, all but the specific ones."""
     changed = bound_vars(loop.body)
     pre = [c for a in assumptions for c in conjuncts(a)]
     posts = conjuncts(post) if post is not None else []
@@ -83,28 +85,34 @@ def propose(loop: ir.Loop, post: Optional[ir.Formula], assumptions, hints,
               state_pre + doms]
     # the precondition's state facts without its equalities on the loop's
     # variables (an initial value, ``em = emOff``, that the body reassigns)
-    first = len(out)
     loose = [c for c in state_pre
              if not (isinstance(c, ir.Cmp) and c.op == "=" and free_symbols(c) & changed)]
+    loose_cands = []
     if loose and len(loose) < len(state_pre):
-        out.append(conj(_dedup(posts + loose)))
-        out.append(conj(_dedup(loose)))
-    # conserved quantities and inward boundaries first: each candidate
-    # costs its obligations, and these are the specific ones
+        loose_cands = [conj(_dedup(posts + loose)), conj(_dedup(loose))]
+    # conserved quantities and inward boundaries before the generic
+    # combinations: each candidate costs its obligations, and these are
+    # the specific ones
     try:
-        out += _conserved(loop, pre, posts, doms, changed)
+        pinned, bounds, late = _conserved(loop, pre, posts, doms, changed)
     except Exception:       # a proposer bug loses these proposals, nothing else
-        pass
-    if specific:
-        out = out[first:]
-        combos = []
+        pinned, bounds, late = [], [], []
+    specific = pinned + bounds + late + loose_cands
+    # (only where no invariant is written: a written one is strengthened by
+    # the generic combinations, and every candidate adds the body's
+    # obligations to each round)
+    if stage == 0:
+        out, combos = ([] if written else pinned + late), []
+    elif stage == 1 and not written:
+        out += specific
     for c in combos:
-        c = _dedup(c)
+        c = _dedup(conjuncts(c)) if isinstance(c, ir.Formula) else _dedup(c)
         if c:
             out.append(conj(c))
-    # the rules try the postcondition and the precondition themselves
-    return [conj(_dedup(conjuncts(j))) for j in
-            _dedup(out, skip=[f for f in (post, conj(pre) if pre else None) if f is not None])]
+    # without a written invariant the rules try the postcondition and the
+    # precondition themselves
+    skip = [] if written else [f for f in (post, conj(pre) if pre else None) if f is not None]
+    return [conj(_dedup(conjuncts(j))) for j in _dedup(out, skip=skip)]
 
 
 MAX_INTEGRALS = 2
@@ -129,20 +137,22 @@ def _start_values(pre, changed) -> dict:
     return out
 
 
-def _conserved(loop, pre, posts, doms, changed) -> List[ir.Formula]:
+def _conserved(loop, pre, posts, doms, changed) -> tuple:
     """Invariants from the conserved quantities of the loop's ODEs: a
     polynomial first integral E of every ODE of the body (``2*g*x + v^2``
     for ``x' = v, v' = -g``), at most its value E0 at the start, where the
     precondition pins the state (the jumps may only lower it: the bouncing
     ball's ``v := -c*v``), or equal to it; with the postcondition and the
     domains. And the boundaries of the postcondition and domain atoms
-    crossed inwards only (``x = 5 -> v <= 0`` for ``x <= 5``, ``x' = v``)."""
+    crossed inwards only (``x = 5 -> v <= 0`` for ``x <= 5``, ``x' = v``).
+    Returns (the levels where the precondition pins the state, the inward
+    boundaries, the levels at the precondition's bounds)."""
     import sympy
     from ..logic.lie import NotDifferentiable, from_sympy, to_sympy
     from . import odecuts
     odes = _odes(loop)
     if not odes:
-        return []
+        return [], [], []
     out: List[ir.Formula] = []
     fields = []
     for a in odes:
@@ -150,7 +160,7 @@ def _conserved(loop, pre, posts, doms, changed) -> List[ir.Formula]:
         try:
             fields.append({x: sympy.expand(to_sympy(rhs, ev)) for x, rhs in a.eqs})
         except NotDifferentiable:
-            return []
+            return [], [], []
     clock = "t#loop"
     # the integrals of the field, then (where there are none) of the field
     # without one of its constants (the aerodynamic ball's drag r: then
@@ -195,19 +205,19 @@ def _conserved(loop, pre, posts, doms, changed) -> List[ir.Formula]:
     bounds = _inward(fields[0], posts + doms, changed)
     # where the precondition pins the state, the integral's levels first;
     # then the inward boundaries; then the levels at the precondition's bounds
-    late = []
+    late, inward = [], []
     for e, e0, pinned in levels:
         for op in ("<=", "=") if pinned else ("<=",):
             j = ir.Cmp(op, e, e0)
             (out if pinned else late).append(conj(_dedup([j] + posts + doms)))
             (out if pinned else late).append(conj(_dedup([j] + doms)))
     if bounds:
-        out.append(conj(_dedup(posts + doms + bounds)))
-        out.append(conj(_dedup(posts + bounds)))
-        if len(bounds) > 1:
+        inward.append(conj(_dedup(posts + doms + bounds)))
+        inward.append(conj(_dedup(posts + bounds)))
+        if 1 < len(bounds) <= 3:
             # Houdini without a solver: each boundary alone as well
-            out += [conj(_dedup(posts + [b])) for b in bounds]
-    return out + late
+            inward += [conj(_dedup(posts + [b])) for b in bounds]
+    return out, inward, late
 
 
 def _starts(xs, start, pre, changed) -> list:
