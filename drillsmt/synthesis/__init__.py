@@ -29,8 +29,9 @@ checker caches answers up to a renaming of the symbols, and an entry may
 ask ``query_budget`` new queries (an unknown answer counted ten times),
 which grows with the obligations left unproved as written; the time cap
 per entry only guards against pathological cases. Candidates come from
-``odecuts`` (time, first integrals, ``darboux`` polynomials, bounds,
-``barrier`` certificates, event surfaces, targets), filtered by simulated
+``odecuts`` (time, first integrals, ``darboux`` polynomials, invariant
+lines and level sets of integrals and Lyapunov-like shapes (``levelsets``),
+bounds, ``barrier`` certificates, event surfaces, targets), filtered by simulated
 runs (``sampling``) where the Problem is ``pre -> [ode] post``. Candidate order
 is fixed (the program's order, then sorted names), so two runs propose the
 same chains.
