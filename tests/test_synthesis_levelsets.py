@@ -147,3 +147,4 @@ def test_loop_proposals_are_deterministic():
     runs = [_one(problem(*BALL), ignore_annotations=True) for _ in range(2)]
     assert [r.verdict for r in runs] == [Verdict.PROVED] * 2
     assert runs[0].notes == runs[1].notes
+
