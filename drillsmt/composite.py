@@ -50,7 +50,7 @@ from .frontend.walk import conj, dl_free_vars, free_symbols, has_modality, nodes
 from .logic import evaluate, modal
 from .logic.obligations import Obligation
 from .logic.sequent import Sequent, TooMany, refutes, sequents
-from .results import Value
+from .results import BUDGET, Value
 from .verdict import Counterexample, EntryResult, ObligationResult, Verdict, Witness
 
 # the composite checker's own queries that only look for states and starts
@@ -98,9 +98,10 @@ def _closed(f: ir.Formula, state: Dict[str, Fraction]) -> ir.Formula:
 
 
 class _Composite:
-    def __init__(self, file, name, model, options: opts.Options, subcheck: Callable):
+    def __init__(self, file, name, model, options: opts.Options, subcheck: Callable,
+                 solve: Callable):
         self.file, self.name, self.model, self.options = file, name, model, options
-        self.subcheck = subcheck
+        self.subcheck, self.solve = subcheck, solve
         self.timeout = options.timeout
         self.results: List[ObligationResult] = []
         self.notes: List[str] = []
@@ -121,10 +122,14 @@ class _Composite:
         self.count += 1
         ob = Obligation(id=f"C{self.count}", rule=rule, branch=branch,
                         hypotheses=tuple(hyps), goal=goal)
-        r = z3backend.check_valid(tuple(hyps), goal, self.timeout)
-        self.results.append(ObligationResult(obligation=ob, status=r.status, seconds=r.seconds,
-                                             reason=r.reason, model=r.model, solver=r.solver,
-                                             approximate=r.approximate))
+        left = self.options.left()
+        if left == 0:         # --max-seconds spent: not asked, so not known
+            r = ObligationResult(obligation=ob, status="unknown", seconds=0.0, reason=BUDGET)
+        else:
+            # through the run's solver pool, as every other obligation: the
+            # worker's hard limits, the chosen solver, portfolio cross-checks
+            r = self.solve(ob, self.timeout if left is None else min(self.timeout, left))
+        self.results.append(r)
         self._approximate = r.approximate
         if r.status == "unknown":
             self.unknown.append(f"{rule} on {branch}: {r.reason}")
@@ -235,28 +240,33 @@ class _Composite:
         if has_modality(f.body):
             self.unsupported.append(f"a modality inside the diamond {_show(f)}")
             return None
-        for start, decisions in self._proposals(f, pin):
+        for start, decisions, trace in self._proposals(f, pin):
             c = execute.confirm(f.program, dict(start), decisions, reaches=f.body,
                                 assumptions=pin)
             if c.ok and c.initial is True:
                 text = f"witness run confirmed {c.why}: " + _run_text(start, decisions, c)
                 self.notes.append(f"diamond {_show(f)}: {text}")
-                self.witnesses.append(self._witness(f, pin, start, decisions, text))
+                self.witnesses.append(self._witness(f, pin, start, decisions, text, trace))
                 return start, decisions, c
         return None
 
-    def _witness(self, f: ir.Diamond, pin: ir.Formula, start, decisions, text) -> Witness:
+    def _witness(self, f: ir.Diamond, pin: ir.Formula, start, decisions, text,
+                 trace=None) -> Witness:
         """The report's view of a confirmed witness: the float run for the
-        plot (advice: None when the simulator cannot follow it)."""
+        plot (advice: None when the simulator cannot follow it). ``trace``:
+        that run as its proposer simulated it already (bmc's, of this very
+        program, start and decisions), else simulated here."""
         from .dynamics import bmc
-        return Witness(diamond=printer.formula(f), text=text,
-                       trace=bmc.float_trace(f.program, start, decisions),
+        if trace is None:
+            trace = bmc.float_trace(f.program, start, decisions)
+        return Witness(diamond=printer.formula(f), text=text, trace=trace,
                        model=replace(self.model, problem=ir.Imply(pin, ir.Box(f.program,
                                                                                f.body))))
 
     def _proposals(self, f: ir.Diamond, pin: ir.Formula):
         """Candidate runs (untrusted): bounded model checking toward the
-        goal, then a simulation that follows the controller (deep loops)."""
+        goal, then a simulation that follows the controller (deep loops).
+        Each is (start, decisions, float trace or None)."""
         from .dynamics import bmc
         model = replace(self.model, problem=ir.Imply(pin, ir.Box(f.program, ir.TrueF())))
         try:
@@ -264,7 +274,7 @@ class _Composite:
                         timeout=min(self.timeout, self.options.bmc_timeout),
                         seconds=self.options.bmc_seconds)
             if r.status == bmc.FOUND:
-                yield tuple(r.start), tuple(r.decisions)
+                yield tuple(r.start), tuple(r.decisions), r.trace
             else:
                 self.notes.append(f"diamond {_show(f)}: bmc: {r.explanation}")
         except Unsupported as e:
@@ -286,7 +296,7 @@ class _Composite:
             self.notes.append(f"diamond {_show(f)}: simulation failed ({type(e).__name__}: {e})")
             found = None
         if found is not None:
-            yield found
+            yield found[0], found[1], None
 
     # ------------------------------------------------------- a sequent
     def prove(self, i: int, s: Sequent) -> Tuple[bool, List[Dict[str, Fraction]]]:
@@ -354,7 +364,8 @@ class _Composite:
     def nested(self, problem: ir.Formula) -> EntryResult:
         """A composite check of ``problem`` inside this one (quantifier
         instances, quantified atoms at a state); what it tried is kept."""
-        inner = _Composite(self.file, self.name, self.model, self.options, self.subcheck)
+        inner = _Composite(self.file, self.name, self.model, self.options, self.subcheck,
+                           self.solve)
         inner.depth = self.depth + 1
         inner.count = self.count
         inner._subs = self._subs
@@ -619,11 +630,12 @@ def _show(f, width: int = 60) -> str:
 
 
 def check(file: str, name: str, model, options: opts.Options, pool, t0: float,
-          subcheck: Callable) -> EntryResult:
+          subcheck: Callable, solve: Callable) -> EntryResult:
     """The verdict of a Problem that ``wanted`` says is composite.
     ``subcheck(model)``: the ordinary pipeline on a model (a box under
-    first-order assumptions)."""
-    c = _Composite(file, name, model, options, subcheck)
+    first-order assumptions); ``solve(obligation, seconds)``: its
+    ObligationResult, from the run's solver pool."""
+    c = _Composite(file, name, model, options, subcheck, solve)
     try:
         return c.run(model.problem, t0)
     except Unsupported as e:
