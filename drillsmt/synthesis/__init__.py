@@ -29,8 +29,9 @@ checker caches answers up to a renaming of the symbols, and an entry may
 ask ``query_budget`` new queries (an unknown answer counted ten times),
 which grows with the obligations left unproved as written; the time cap
 per entry only guards against pathological cases. Candidates come from
-``odecuts`` (time, first integrals, ``darboux`` polynomials, bounds,
-``barrier`` certificates, event surfaces, targets), filtered by simulated
+``odecuts`` (time, first integrals, ``darboux`` polynomials, invariant
+lines and level sets of integrals and Lyapunov-like shapes (``levelsets``),
+bounds, ``barrier`` certificates, event surfaces, targets), filtered by simulated
 runs (``sampling``) where the Problem is ``pre -> [ode] post``. Candidate order
 is fixed (the program's order, then sorted names), so two runs propose the
 same chains.
@@ -217,19 +218,19 @@ class Synthesizer:
 
     # ----------------------------------------------------------- loops
     def loop_invariants(self, a: ir.Loop, post: Optional[ir.Formula], assumptions) -> list:
-        """Candidate invariants for a loop; from the second tier on (first
-        the rules' own candidates, the postcondition and the precondition,
-        with the ODE cuts of the first tier: each candidate multiplies the
-        body's obligations), or at once when the Tactic names some."""
-        if self.tier < 1 and not self.hints.invariants:
-            return []
-        hit = self._loops.get(id(a))
+        """Candidate invariants for a loop, by tier (``loops.propose``'s
+        stages: each candidate multiplies the body's obligations in every
+        round it is offered in): the levels of conserved quantities first,
+        then everything, then the generic combinations only; the hinted
+        ones from the first tier on when the Tactic names some."""
+        stage = min(self.tier, 2) if not self.hints.invariants else max(1, min(self.tier, 2))
+        hit = self._loops.get((id(a), stage))
         if hit is None:
             try:
-                cands = loops.propose(a, post, assumptions, self.hints.invariants)
+                cands = loops.propose(a, post, assumptions, self.hints.invariants, stage)
             except Exception:        # a proposer bug loses its proposals, nothing else
                 cands = []
-            hit = self._loops[id(a)] = (a, [(f"synthesised loop invariant "
+            hit = self._loops[(id(a), stage)] = (a, [(f"synthesised loop invariant "
                                              f"@invariant({printer.formula(j)})", j)
                                             for j in cands])
             for label, _ in hit[1]:
