@@ -678,7 +678,11 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                               violated=rep.violated if rep else "",
                               final=rep.final if rep else ())
 
-    invalid = [r for r in bad if r.status == "invalid"]
+    # the barrier rule's models come last: a state on an atom's boundary
+    # where its derivative condition fails is seldom a run's start, and
+    # MAX_REPLAYS (and the search after them) would spend itself on them
+    invalid = sorted((r for r in bad if r.status == "invalid"),
+                     key=lambda r: r.obligation.rule == "barrier")
     for r in invalid:
         genuine, why = confirm(r)
         if genuine:
