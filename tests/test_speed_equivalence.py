@@ -68,15 +68,20 @@ def _corpus_dir() -> Path:
     return corpus
 
 
-def corpus_obligations() -> dict:
+def corpus_obligations(names=None, entries=None) -> dict:
+    """The snapshot of the corpus files named ``names`` (default: all),
+    of their entries named ``entries`` (default: all)."""
     from drillsmt.checker import check_text, read_text
     out = {}
     corpus = _corpus_dir()
     for path in sorted(corpus.glob("*.kyx")):
+        if names is not None and path.name not in names:
+            continue
         text = read_text(str(path))
         try:        # synthesis (where the code has it) is a search with budgets too
             rs = check_text(text, path.name, CORPUS_TIMEOUT, search=0, bmc=False,
-                            synthesis=False)
+                            synthesis=False,
+                            only=None if entries is None else entries.__contains__)
         except TypeError:
             rs = check_text(text, path.name, CORPUS_TIMEOUT, search=0, bmc=False)
         for r in rs:
@@ -86,6 +91,14 @@ def corpus_obligations() -> dict:
                                 for o in r.obligations],
             }
     return out
+
+
+def corpus_obligations_names(name: str) -> list:
+    """The names of the entries of the corpus file ``name``."""
+    from drillsmt.checker import read_text
+    from drillsmt.frontend.parser import parse_archive
+    path = _corpus_dir() / name
+    return [e.name for e in parse_archive(read_text(str(path)), name, recover=True).in_order()]
 
 
 def test_check_all_json_is_unchanged():
@@ -101,10 +114,28 @@ def _undecided(verdict: str) -> bool:
     return verdict in ("unknown",)
 
 
+CHUNK = 16      # entries per test: the test workers share the big files
+
+
+def _corpus_chunks() -> list:
+    """(file, first entry index) of the snapshot's entries, CHUNK at a time."""
+    files: dict = {}
+    for k in json.loads(CORPUS.read_text()):
+        name = k.split(" :: ")[0]
+        files[name] = files.get(name, 0) + 1
+    return [(f, i) for f in sorted(files) for i in range(0, files[f], CHUNK)]
+
+
 @pytest.mark.slow
-def test_corpus_verdicts_and_obligations_are_unchanged():
-    before = json.loads(CORPUS.read_text())
-    now = corpus_obligations()
+@pytest.mark.parametrize("name,start", _corpus_chunks())
+def test_corpus_verdicts_and_obligations_are_unchanged(name, start):
+    snapshot = json.loads(CORPUS.read_text())
+    keys = sorted(k for k in snapshot if k.split(" :: ")[0] == name)[start:start + CHUNK]
+    before = {k: snapshot[k] for k in keys}
+    now = corpus_obligations({name}, {k.split(" :: ", 1)[1] for k in keys})
+    if start == 0:         # every entry of the file is still there, and no more
+        assert sorted(k.split(" :: ", 1)[1] for k in snapshot if k.startswith(name + " :: ")) \
+            == sorted(corpus_obligations_names(name))
     assert sorted(now) == sorted(before)
     diffs = []
     for key, b in before.items():
