@@ -157,27 +157,17 @@ def first_integrals(field_, clock: str) -> List[object]:
 
 
 def _polys(formulas, gens, to_sympy) -> list:
+    """The polynomials of ``formulas``' comparisons (``darboux.polynomials_of``)
+    in ``gens`` alone of degree 2 or more, scaled to a leading coefficient
+    of 1 or -1, without repeats up to sign."""
+    from .darboux import polynomials_of
     out = []
-
-    def walk(f):
-        if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
-            walk(f.left)
-            walk(f.right)
-        elif isinstance(f, ir.Not):
-            walk(f.arg)
-        elif isinstance(f, ir.Cmp):
-            try:
-                e = sympy.expand(to_sympy(f.left) - to_sympy(f.right))
-            except Exception:
-                return
-            if e.free_symbols and e.free_symbols <= set(gens) and \
-                    sympy.Poly(e, *gens).total_degree() >= 2:
-                lc = sympy.Poly(e, *gens).LC()
-                e = sympy.expand(e / abs(lc))
-                if e not in out and -e not in out:
-                    out.append(e)
-    for f in formulas:
-        walk(f)
+    for e in polynomials_of(formulas, to_sympy):
+        if e.free_symbols and e.free_symbols <= set(gens) and \
+                sympy.Poly(e, *gens).total_degree() >= 2:
+            e = sympy.expand(e / abs(sympy.Poly(e, *gens).LC()))
+            if e not in out and -e not in out:
+                out.append(e)
     return out
 
 
