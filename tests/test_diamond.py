@@ -148,3 +148,29 @@ def test_a_witness_keeps_the_float_run_of_its_proposer(monkeypatch):
     [w] = r.witnesses
     assert len(made) == 1 and w.trace is made[0] and w.trace.points
     assert dict(w.trace.points[-1].state)["x"] >= 3
+
+
+def test_the_forward_simulation_gives_up_on_a_goal_it_never_nears(monkeypatch):
+    # x' = 1 from 0 passes x*x = 2 between two loop iterations and never
+    # comes back: the proposer stops after STALL iterations that do not get
+    # closer, not after MAX_ITERATIONS (it used to run 20000 bodies here)
+    from drillsmt.dynamics import execute
+    from drillsmt.frontend.elaborate import elaborate
+    from drillsmt.frontend.parser import parse_archive
+    text = ('ArchiveEntry "t"\nProgramVariables Real x; End.\n'
+            'Problem x = 0 -> <{{x\' = 1}}*> x * x = 2 End.\nEnd.\n')
+    archive = parse_archive(text)
+    model = elaborate(archive.entries[0], "t", text, archive.shared_definitions)
+    d = model.problem.right
+    runs = []
+    real = execute.run
+    monkeypatch.setattr(execute, "run", lambda *a: runs.append(1) or real(*a))
+    assert witness.propose(model, d.program, model.problem.left, d.body) is None
+    assert witness.STALL <= len(runs) <= witness.STALL + 10
+    # a goal the run keeps nearing is still reached, however many iterations
+    # it takes (the drill's diamond, test_the_drill_can_reach_near_d, and):
+    text2 = text.replace("x * x = 2", "x >= 3000")
+    archive = parse_archive(text2)
+    model = elaborate(archive.entries[0], "t", text2, archive.shared_definitions)
+    d = model.problem.right
+    assert witness.propose(model, d.program, model.problem.left, d.body) is not None

@@ -8,6 +8,7 @@ modules that use both.
 
 from __future__ import annotations
 
+import math
 from typing import Dict, Optional
 
 import numpy as np
@@ -135,3 +136,34 @@ def decimal(x, digits: int = 6) -> float:
     if isinstance(x, Interval):
         return float((x.a + x.b) / 2)
     return float(x)
+
+
+def robustness(f: ir.Formula, env) -> float:
+    """How far ``f`` is from failing (> 0 holds, < 0 fails), in the units of
+    its terms: the usual quantitative semantics (a comparison's difference,
+    min for and, max for or)."""
+    if isinstance(f, ir.TrueF):
+        return math.inf
+    if isinstance(f, ir.FalseF):
+        return -math.inf
+    if isinstance(f, ir.Cmp):
+        a, b = float(fterm(f.left, env)), float(fterm(f.right, env))
+        if f.op in ("<=", "<"):
+            return b - a
+        if f.op in (">=", ">"):
+            return a - b
+        if f.op == "=":
+            return -abs(a - b)
+        return abs(a - b)
+    if isinstance(f, ir.Not):
+        return -robustness(f.arg, env)
+    if isinstance(f, ir.And):
+        return min(robustness(f.left, env), robustness(f.right, env))
+    if isinstance(f, ir.Or):
+        return max(robustness(f.left, env), robustness(f.right, env))
+    if isinstance(f, ir.Imply):
+        return max(-robustness(f.left, env), robustness(f.right, env))
+    if isinstance(f, ir.Equiv):
+        a, b = robustness(f.left, env), robustness(f.right, env)
+        return min(max(-a, b), max(a, -b))
+    raise NotSimulable(f"no robustness for {type(f).__name__}")

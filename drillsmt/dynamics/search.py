@@ -30,44 +30,13 @@ import numpy as np
 from ..results import Value, decimal as _decimal
 from ..frontend import ir
 from ..logic.obligations import Obligation
-from .arith import NotRigorous, NotSimulable, fterm
+from .arith import NotRigorous, NotSimulable, fterm, robustness  # noqa: F401 - search.robustness
 from .replay import ReplayDecisions, start_env
 from .simulate import Simulator
 
 SEED = 20261213
 RESTART = 30            # evaluations without progress before a restart
 PENALTY = 1e6           # a start state outside the assumptions scores below any run
-
-
-def robustness(f: ir.Formula, env) -> float:
-    """How far ``f`` is from failing (> 0 holds, < 0 fails), in the units of
-    its terms: the usual quantitative semantics (a comparison's difference,
-    min for and, max for or)."""
-    if isinstance(f, ir.TrueF):
-        return math.inf
-    if isinstance(f, ir.FalseF):
-        return -math.inf
-    if isinstance(f, ir.Cmp):
-        a, b = float(fterm(f.left, env)), float(fterm(f.right, env))
-        if f.op in ("<=", "<"):
-            return b - a
-        if f.op in (">=", ">"):
-            return a - b
-        if f.op == "=":
-            return -abs(a - b)
-        return abs(a - b)
-    if isinstance(f, ir.Not):
-        return -robustness(f.arg, env)
-    if isinstance(f, ir.And):
-        return min(robustness(f.left, env), robustness(f.right, env))
-    if isinstance(f, ir.Or):
-        return max(robustness(f.left, env), robustness(f.right, env))
-    if isinstance(f, ir.Imply):
-        return max(-robustness(f.left, env), robustness(f.right, env))
-    if isinstance(f, ir.Equiv):
-        a, b = robustness(f.left, env), robustness(f.right, env)
-        return min(max(-a, b), max(a, -b))
-    raise NotSimulable(f"no robustness for {type(f).__name__}")
 
 
 def _free_symbols(ob: Obligation, constants):

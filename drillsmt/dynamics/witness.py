@@ -10,7 +10,11 @@ order, that the rigorous executor accepts for the body (choices in the
 order written; ``x := *`` the value of the parameter file's inputs scaled
 by 1000, 100, 10 and 1, then a few small numbers; a flow the longest candidate duration its domain
 allows: the constants and numbers its domain compares with, then 1 and
-1/10), and stops as soon as the goal certainly holds.
+1/10), and stops as soon as the goal certainly holds. It gives up after
+``STALL`` iterations in a row that do not bring the goal closer than ever
+before (its robustness, the signed distance of ``dynamics.arith``, in
+floats: advice only), so that a goal the run passes by or never nears
+costs a few hundred iterations, not ``MAX_ITERATIONS``.
 
 What it must never do: decide anything. Its answer is a start and the
 decisions; the composite checker re-runs them with ``execute.confirm``
@@ -20,6 +24,7 @@ from the start, and only that confirmation counts.
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from fractions import Fraction
 from typing import Dict, Iterator, List, Optional, Tuple
@@ -30,9 +35,20 @@ from . import execute
 from .rigorous import NotRigorous, NotSimulable, rformula, rterm
 
 MAX_ITERATIONS = 20_000
+STALL = 500             # iterations without getting closer to the goal: give up
 SECONDS = 300.0
 SMALL = (Fraction(1), Fraction(0), Fraction(10), Fraction(1, 10))
 SCALES = (1000, 100, 10, 1)
+
+
+def _distance(goal: ir.Formula, env) -> Optional[float]:
+    """The goal's robustness at ``env`` in floats (None where it has none)."""
+    from .arith import robustness
+    try:
+        r = robustness(goal, {k: float(v) for k, v in env.items()})
+    except Exception:        # intervals, functions, overflow: no measure, no stop
+        return None
+    return r if math.isfinite(r) else None
 
 
 def pinned(pin: ir.Formula) -> Optional[Dict[str, Fraction]]:
@@ -130,12 +146,20 @@ def propose(model, program, pin: ir.Formula, goal: ir.Formula,
     env: Dict[str, object] = dict(start)
     decisions: List[tuple] = []
     flows = any(isinstance(n, ir.ODE) for n in nodes(body))
+    best, stalled = -math.inf, 0
     for n in range(MAX_ITERATIONS + 1):
         try:
             if rformula(goal, env) is True:
                 return tuple(sorted(start.items())), (("loop", n),) + tuple(decisions)
         except (NotRigorous, NotSimulable, ZeroDivisionError, KeyError):
             pass
+        closer = _distance(goal, env)
+        if closer is None or closer > best:
+            best, stalled = (best if closer is None else closer), 0
+        else:
+            stalled += 1
+            if stalled >= STALL:
+                return None
         if time.perf_counter() > deadline:
             return None
         at = {**env, **_clock_reset(body)}
