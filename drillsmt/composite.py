@@ -122,13 +122,13 @@ class _Composite:
         self.count += 1
         ob = Obligation(id=f"C{self.count}", rule=rule, branch=branch,
                         hypotheses=tuple(hyps), goal=goal)
-        left = self.options.left()
-        if left == 0:         # --max-seconds spent: not asked, so not known
+        seconds = self._seconds(self.timeout)
+        if seconds == 0:      # --max-seconds spent: not asked, so not known
             r = ObligationResult(obligation=ob, status="unknown", seconds=0.0, reason=BUDGET)
         else:
             # through the run's solver pool, as every other obligation: the
             # worker's hard limits, the chosen solver, portfolio cross-checks
-            r = self.solve(ob, self.timeout if left is None else min(self.timeout, left))
+            r = self.solve(ob, seconds)
         self.results.append(r)
         self._approximate = r.approximate
         if r.status == "unknown":

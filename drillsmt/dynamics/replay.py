@@ -211,15 +211,8 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
         found = _exact_first(rec, env, trace)
         if found is not None:
             c, ran, ds, i, how = found
-            p = trace.points[i]
-            witness = execute.Witness(program=ran, start=tuple(sorted(env.items())),
-                                      decisions=tuple(ds), violates=rec.post,
-                                      assumptions=rec.assumptions)
-            return Replayed(GENUINE,
-                            f"from a state satisfying the Problem's assumptions, the true run of "
-                            f"this branch violates `{c.violated}` {how}; confirmed "
-                            f"{_how(c)}", trace=trace, confirmed=True, violated=c.violated,
-                            at_time=p.time, final=c.final, witness=witness, **base)
+            return _genuine(rec, env, trace, ran, ds, c.violated, f"{how}; confirmed {_how(c)}",
+                            trace.points[i].time, c.final, base)
     inv_bad = _violations(trace, rec.invariant) if rec.invariant is not None else []
     if post_bad:
         i = post_bad[0]
@@ -228,15 +221,9 @@ def _replay(ob: Obligation, model, constants, horizon: float, from_flow: bool,
         c, ran, ds = confirm_at(rec.program, env, trace, i, rec.post, rec.assumptions)
         ok, why, final = c.ok, (_how(c) if c.ok else c.why), c.final
         if c.refutes:
-            witness = execute.Witness(program=ran, start=tuple(sorted(env.items())),
-                                      decisions=tuple(ds), violates=rec.post,
-                                      assumptions=rec.assumptions)
-            return Replayed(GENUINE,
-                            f"from a state satisfying the Problem's assumptions, the true run of "
-                            f"this branch violates `{what}` from t = {onset(trace, i, rec.post):.6g}"
-                            f"; confirmed {why}",
-                            trace=trace, confirmed=True, violated=what, at_time=p.time,
-                            final=final, witness=witness, **base)
+            return _genuine(rec, env, trace, ran, ds, what,
+                            f"from t = {onset(trace, i, rec.post):.6g}; confirmed {why}",
+                            p.time, final, base)
         # the executor decided the assumptions at the start too (c.initial)
         reason = ("the start state is not an initial state of the Problem"
                   if c.initial is False
@@ -420,6 +407,19 @@ def _exact_first(rec, env, trace: Trace):
                          if d[0] == "ode-root" else f"at the crossing time {d[1]}")
                 return c, rec.program, ds, i, where
     return None
+
+
+def _genuine(rec, env, trace: Trace, ran, ds, violated, how: str, at_time, final,
+             base: dict) -> "Replayed":
+    """The replay of a run the executor confirmed to violate the
+    postcondition: its witness (program, start, decisions) and what it says."""
+    witness = execute.Witness(program=ran, start=tuple(sorted(env.items())),
+                              decisions=tuple(ds), violates=rec.post,
+                              assumptions=rec.assumptions)
+    return Replayed(GENUINE,
+                    f"from a state satisfying the Problem's assumptions, the true run of this "
+                    f"branch violates `{violated}` {how}", trace=trace, confirmed=True,
+                    violated=violated, at_time=at_time, final=final, witness=witness, **base)
 
 
 def _how(c) -> str:
