@@ -51,6 +51,7 @@ BASE_QUERIES = 150     # new solver queries per entry: a base ...
 QUERIES_PER_GOAL = 30   # ... and this many per obligation left unproved as written,
 MAX_QUERIES = 600       # ... at most (model 4 without annotations needs about 320)
 MAX_CUTS = 40           # candidates per ODE
+MAX_DEFERRED = 8        # ... and this many more computed later (fitted certificates)
 CLOCK = "t__syn"        # the clock ghost's name (the rules refuse it if taken)
 # what each tier of odecuts.propose holds
 TECHNIQUES = ("first integrals or hinted cuts", "bound cuts in time",
@@ -120,6 +121,7 @@ class Synthesizer:
         self._alive: Dict[tuple, Tuple[int, ...]] = {}   # (ODE id, path) -> cut indices
         self._offered: Dict[tuple, Tuple[int, ...]] = {}  # ... -> the chain last offered
         self._loops: Dict[int, tuple] = {}
+        self._ctx: Dict[int, odecuts.Context] = {}   # ODE id -> its proposers' context
         self.tier = 0                                # the candidate tiers offered so far
         self._how: Dict[str, list] = {}              # label -> techniques
 
@@ -150,7 +152,31 @@ class Synthesizer:
             tags = tuple(ctx.tags.get(printer.formula(c), TECHNIQUES[min(k, len(TECHNIQUES) - 1)])
                          for c, k in zip(cuts, tier_of))
             hit = self._cands[id(a)] = (a, clock, ghost, tuple(cuts), tuple(tier_of), tags)
+            self._ctx[id(a)] = ctx
+            if self.tier >= 1:
+                self._more(id(a))
         return hit
+
+    def _more(self, key) -> None:
+        """Append an ODE's deferred candidates (``odecuts.Context.deferred``:
+        the fitted barrier certificates) to its list, with their tiers: the
+        indices of the others stay as they are."""
+        ctx = self._ctx.get(key)
+        if ctx is None or ctx.deferred is None:
+            return
+        fn, ctx.deferred = ctx.deferred, None
+        try:
+            more = fn()
+        except Exception:        # a proposer bug loses its proposals, nothing else
+            return
+        a, clock, ghost, cuts, tier_of, tags = self._cands[key]
+        cuts, tier_of, tags = list(cuts), list(tier_of), list(tags)
+        for k in sorted(more):
+            for c in more[k][:max(0, MAX_CUTS + MAX_DEFERRED - len(cuts))]:
+                cuts.append(c)
+                tier_of.append(k)
+                tags.append(ctx.tags.get(printer.formula(c), TECHNIQUES[k]))
+        self._cands[key] = (a, clock, ghost, tuple(cuts), tuple(tier_of), tuple(tags))
 
     def escalate(self) -> bool:
         """Offer the next tier of candidates on every branch (the cuts
@@ -158,6 +184,9 @@ class Synthesizer:
         if self.tier + 1 >= odecuts.TIERS:
             return False
         self.tier += 1
+        if self.tier == 1:
+            for key in list(self._cands):
+                self._more(key)
         for key in list(self._alive):
             tier_of = self._cands[key[0]][4]
             new = tuple(i for i, k in enumerate(tier_of) if k == self.tier)
@@ -174,6 +203,9 @@ class Synthesizer:
             (id(a), path), tuple(i for i, k in enumerate(tier_of) if k <= self.tier))
         if not alive:
             return []
+        # chain order: by tier, then as proposed (deferred candidates are
+        # appended to the list but belong before the later tiers)
+        alive = tuple(sorted(alive, key=lambda i: (tier_of[i], i)))
         if ghost:
             # the ghost's own cut g >= old(g) only serves cuts that use g
             rest = [i for i in alive if i != 0]

@@ -58,6 +58,9 @@ class Context:
     barrier: Optional[tuple] = None
     # filled by ``propose``: candidate (as .kyx text) -> the technique that proposed it
     tags: Dict[str, str] = field(default_factory=dict)
+    # filled by ``propose``: more candidates by tier, computed when first called
+    # (``Synthesizer.escalate`` calls it when the rounds reach tier 1)
+    deferred: Optional[object] = None
 
 
 # ------------------------------------------------------------------ signs
@@ -216,39 +219,66 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
     tiers[1] += tag(_bounds(field_, clock, ev, signs, static_lo, static_hi),
                     "bound cuts in time")
     if ctx.barrier is not None:
-        # the levels of first integrals with the first tier (dI proves them
-        # at once, and they spare the hard dW of ``E = old(E)``), the others later
-        levels = _level_cuts(field_, clock, ev, ctx.barrier, ode.domain)
-        tiers[0] += tag([c for c, integral in levels if integral],
-                        "level sets of first integrals")
-        tiers[1] += tag([c for c, integral in levels if not integral],
-                        "level sets of Lyapunov-like shapes")
-        tiers[1] += tag(_barriers(field_, clock, ev, ctx.barrier, ode.domain),
-                        "barrier certificates (LP)")
+        # a product of independent systems (no equation reads another
+        # block's variables): each block with the precondition's and
+        # postcondition's conjuncts about it alone, then the whole
+        parts = _blocks(field_, clock, ctx.barrier, ode.domain)
+        jobs = []
+        for k, (sub_field, sub_problem, sub_domain) in enumerate(parts):
+            # the levels of first integrals with the first tier (dI proves them
+            # at once, and they spare the hard dW of ``E = old(E)``), the others later
+            levels = _level_cuts(sub_field, clock, ev, sub_problem, sub_domain)
+            tiers[0] += tag([c for c, integral in levels if integral],
+                            "level sets of first integrals")
+            tiers[1] += tag([c for c, integral in levels if not integral],
+                            "level sets of Lyapunov-like shapes")
+            # the fitted certificates cost a second or two of numerics: only
+            # computed when the Houdini rounds reach their tier (``deferred``)
+            jobs.append((sub_field, sub_problem, sub_domain, k > 0 or len(parts) == 1))
     tiers[2] += _surfaces(dom, ev)
     tiers[2] += [j for j in ctx.targets if free_symbols(j) & ev]
     for a in ctx.guards:
         for j in ctx.targets:
             if free_symbols(j) & ev:
                 tiers[3].append(ir.Imply(a, j))
-    if ctx.barrier is not None:
+    def sampled(t, head=0):
+        if ctx.barrier is None:
+            return t
         # drop what a simulated run from the precondition breaks (never the clock's cut)
         from .sampling import keep
         ghost = clock not in xs
-        for k, t in enumerate(tiers):
-            head = t[:1] if k == 0 else []
-            rest = t[len(head):]
-            try:
-                ok = keep(rest, field_, clock, ghost, ctx.barrier[0], ode.domain,
-                          lambda e: to_sympy(e, ev | {OLD + x for x in ev}))
-            except Exception:       # the filter is optional
-                ok = [True] * len(rest)
-            tiers[k] = head + [f for f, o in zip(rest, ok) if o]
+        rest = t[head:]
+        try:
+            ok = keep(rest, field_, clock, ghost, ctx.barrier[0], ode.domain,
+                      lambda e: to_sympy(e, ev | {OLD + x for x in ev}))
+        except Exception:       # the filter is optional
+            ok = [True] * len(rest)
+        return t[:head] + [f for f, o in zip(rest, ok) if o]
+    tiers = [sampled(t, 1 if k == 0 else 0) for k, t in enumerate(tiers)]
     out, seen = [], set()
-    for t in tiers:
+
+    def fresh(t):
         t = [f for f in _dedup(t) if printer.formula(f) not in seen]
         seen.update(printer.formula(f) for f in t)
-        out.append(t)
+        return t
+    for t in tiers:
+        out.append(fresh(t))
+    if ctx.barrier is not None and jobs:
+        def deferred() -> Dict[int, List[ir.Formula]]:
+            """The fitted barrier certificates by tier: those fitted on their
+            zero set in tier 1; those fitted on a box after them (in tier 2
+            where there are zero-set ones: of higher degree, they often time
+            out in the solver)."""
+            more: Dict[int, List[ir.Formula]] = {1: [], 2: []}
+            for sub_field, sub_problem, sub_domain, on_zeros in jobs:
+                zs = _zeroset_cuts(sub_field, clock, ev, sub_problem, sub_domain) \
+                    if on_zeros else []
+                more[1] += tag(zs, "barrier certificates on their zero set (LP)")
+                more[2 if zs else 1] += tag(_barriers(sub_field, clock, ev, sub_problem,
+                                                      sub_domain),
+                                            "barrier certificates (LP)")
+            return {k: fresh(sampled(t)) for k, t in more.items()}
+        ctx.deferred = deferred
     return out
 
 
@@ -412,6 +442,77 @@ def _barriers(field_, clock, ev, problem, domain) -> List[ir.Formula]:
             continue
         if len(out) >= MAX_BARRIERS:
             break
+    return out
+
+
+MAX_ZEROSET = 2
+
+
+def _zeroset_cuts(field_, clock, ev, problem, domain) -> List[ir.Formula]:
+    """``B < 0`` for the certificates fitted on their zero set (``zeroset``):
+    strict, so that the barrier rule asks only ``B' < 0`` where ``B = 0``."""
+    from .zeroset import certificates
+    pre, post = problem
+    out = []
+    for b in certificates(field_, clock, pre, post, domain, lambda t: to_sympy(t, ev)):
+        try:
+            out.append(ir.Cmp("<", to_ir(b, clock), ZERO))
+        except NotDifferentiable:
+            continue
+        if len(out) >= MAX_ZEROSET:
+            break
+    return out
+
+
+MAX_BLOCKS = 4
+
+
+def _blocks(field_, clock, problem, domain) -> list:
+    """[(field, (pre, post), domain)]: the whole problem first, then, where
+    the field is a product of independent blocks (the equations of one
+    block read no variable of another; the clock aside), each block with
+    the conjuncts of the precondition, postcondition and domain about it
+    alone (a conjunct about several blocks is left out: the block's
+    problem is only a source of candidates, each proved on the whole ODE)."""
+    from ..frontend.walk import conj
+    whole = [(field_, problem, domain)]
+    names = sorted(x for x in field_ if x != clock)
+    if len(names) < 3:
+        return whole
+    parent = {x: x for x in names}
+
+    def find(x):
+        while parent[x] != x:
+            x = parent[x]
+        return x
+    for x in names:
+        for s in field_[x].free_symbols:
+            y = str(s)
+            if y in parent and find(y) != find(x):
+                parent[find(y)] = find(x)
+    groups: Dict[str, list] = {}
+    for x in names:
+        groups.setdefault(find(x), []).append(x)
+    if len(groups) < 2 or len(groups) > MAX_BLOCKS:
+        return whole
+    pre, post = problem
+    out = list(whole)
+    for block in sorted(groups.values()):
+        bs = set(block)
+        others = set(names) - bs
+
+        def about(f):
+            fv = free_symbols(f)
+            return bool(fv & bs) and not (fv & others)
+        sub_pre = [c for c in pre if about(c)]
+        sub_post = [c for c in conjuncts(post) if about(c)]
+        sub_dom = [c for c in (conjuncts(domain) if domain is not None else []) if about(c)]
+        if not sub_pre or not sub_post:
+            continue
+        sub_field = {x: field_[x] for x in block}
+        sub_field[clock] = field_.get(clock, sympy.Integer(1))
+        out.append((sub_field, (sub_pre, conj(sub_post)),
+                    conj(sub_dom) if sub_dom else None))
     return out
 
 
