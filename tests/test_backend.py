@@ -97,3 +97,48 @@ def test_smtlib_query_text_agrees_with_the_back_end():
             assert answer == z3backend.check_valid(ob.hypotheses, ob.goal).status, ob.id
             checked += 1
     assert checked > 50
+
+
+# Universal hypotheses, \forall s (0 <= s & s <= t -> Q(s)) as the solve
+# rule writes the domain at every time of the flow, are decided first
+# without them (z3backend._without_foralls); each case below would come out
+# wrong under one way of getting that short cut wrong.
+
+def _check(hyps, goal, timeout=10.0):
+    return z3backend.check_valid([parse_formula(h) for h in hyps], parse_formula(goal), timeout)
+
+
+def test_a_model_without_the_universal_hypothesis_is_no_countermodel_of_it():
+    # x + t >= 0 follows only from the hypothesis at s = t; without it,
+    # x = -1, t = 0 is a model, which violates the hypothesis at s = 0
+    r = _check(["t >= 0", "\\forall s (0 <= s & s <= t -> x + s >= 0)"], "x + t >= 0")
+    assert r.status == "valid"
+    r = _check(["t >= 0", "\\forall s (0 <= s & s <= t -> x + s >= 0)"], "x >= 0")
+    assert r.status == "valid"                      # the hypothesis at s = 0
+
+
+def test_a_model_that_satisfies_the_universal_hypothesis_is_a_countermodel():
+    hyps = ["t >= 0", "\\forall s (0 <= s & s <= t -> v - s >= 0)"]
+    r = _check(hyps, "v - t >= 1")
+    assert r.status == "invalid" and not r.approximate
+    m = {k: v.rational for k, v in r.model}
+    t, v = m["t"], m["v"]
+    # the model satisfies every hypothesis (v - s >= 0 on [0, t] is v >= t)
+    # and violates the goal, in exact arithmetic
+    assert t >= 0 and v - t >= 0 and not v - t >= 1
+
+
+def test_a_divisor_in_a_universal_hypothesis_must_still_be_non_zero():
+    # y may be 0: the hypothesis divides by it, so the query is not valid
+    # (a missing side condition), though the goal itself holds
+    r = _check(["\\forall s (0 <= s & s <= 1 -> s/y >= 0)"], "y^2 >= 0")
+    assert r.status == "invalid" and "divisor y" in r.reason
+    r = _check(["y > 0", "\\forall s (0 <= s & s <= 1 -> s/y >= 0)"], "y^2 > 0")
+    assert r.status == "valid"
+
+
+def test_an_existential_hypothesis_is_not_dropped_for_a_model():
+    # \exists s (s*s = x) makes x >= 0; a model without it (x = -1) must
+    # not be taken as a countermodel
+    r = _check(["\\exists s (s*s = x)"], "x >= 0")
+    assert r.status != "invalid"

@@ -119,12 +119,19 @@ def test_json_trace_and_classification(flawed_reports):
         assert "pos" in trace[0]["state"]
 
 
-def test_json_is_deterministic(capsys):
+def test_json_is_deterministic():
+    """The same input gives the same report: two runs of the command, each
+    in a process of its own as a user runs it, agree on everything but the
+    seconds. (Two runs in one long-lived process need not: Z3's search on
+    a hard quantified query follows the process's history, and one such
+    query here was decided in one run and timed out in the next.)"""
     f = ENCODINGS / "flawed" / "1-brake-half-B.kyx"
     docs = []
     for _ in range(2):
-        code, out, _ = check(capsys, f, "--json")
-        doc = json.loads(out)
+        p = subprocess.run([sys.executable, "-m", "drillsmt", "check", str(f), "--json"],
+                           cwd=ROOT, capture_output=True, text=True, timeout=300)
+        assert p.returncode == 1, p.stderr        # refuted
+        doc = json.loads(p.stdout)
         for r in doc["results"]:
             r.pop("seconds")
             for o in r["obligations"]:

@@ -270,6 +270,11 @@ def solve(q: Query, timeout_s: float) -> SolverResult:
     texts = hs + [g]
     quantified = any(t.quantified for t in texts)
     uninterpreted = any(t.uninterpreted for t in texts)
+    if quantified and not uninterpreted:
+        r = _without_foralls(hs, g, timeout_s / 4, t0)
+        if r is not None:
+            return r
+        timeout_s -= time.perf_counter() - t0
     assertions, zeros = _assertions(hs, g)
     plain = not (quantified or uninterpreted)
     s = _solver(quantified, uninterpreted, timeout_s / 2 if plain else timeout_s, _PROVE)
@@ -295,6 +300,71 @@ def solve(q: Query, timeout_s: float) -> SolverResult:
         return _result(Status.INVALID, seconds, f"divisor {', '.join(zero)} is not proved non-zero",
                             values, True)
     return _result(Status.INVALID, seconds, "", values, uninterpreted)
+
+
+def _without_foralls(hs, g, timeout_s: float, t0: float) -> Optional[SolverResult]:
+    """Decide a query whose only quantifiers are universal hypotheses
+    (``\\forall s (0 <= s & s <= t -> Q(s))``, the solve rule's domain at
+    every time of the flow) without the general solver's quantifier search,
+    which is slow on them and whose outcome follows the process's history.
+    The query without those hypotheses is quantifier-free:
+    - unsat there is unsat with them too (fewer hypotheses, every divisor
+      of the whole query, theirs too, required non-zero): valid;
+    - a model there with no divisor zero that satisfies each dropped
+      hypothesis is a model of the whole query: invalid, with that model. That it satisfies
+      ``\\forall s B(s)`` is itself a quantifier-free question: with the
+      model's rational values put in, ``!B(s)`` must be unsatisfiable in
+      the bound variables alone.
+    Anything else (an existential, a goal with a quantifier, a bound
+    variable under a division, a root, an irrational value, an unknown):
+    None, and the general solver gets the query."""
+    if g.quantified:
+        return None
+    foralls = [h for h in hs if h.quantified]
+    if any(h.bound or h.facts for h in foralls):      # (roots: their facts, kept simple)
+        return None
+    asts = [_ast(h.smt, [h]) for h in foralls]
+    if not all(z3.is_quantifier(a) and a.is_forall() for a in asts):
+        return None
+    rest = [h for h in hs if not h.quantified]
+    everything = hs + [g]
+    # ``_assertions`` without the dropped hypotheses, but with every
+    # divisor of the whole query, theirs too, as a way out: H0 & ((H1 &
+    # !goal) | d1 = 0 | ...). The whole query's assertions imply these.
+    divisors: dict = {}
+    for t in everything:
+        for shown, smt in t.divisors:
+            divisors.setdefault(smt, shown)
+    zeros = [_ast(f"(= {smt} 0.0)", everything) for smt in divisors]
+    assertions = [_ast(h.smt, [h]) for h in rest if not h.divisors]
+    assertions += [_ast(fact, rest + [g]) for fact in smtlib.root_facts(rest + [g])]
+    dividing = [_ast(h.smt, [h]) for h in rest if h.divisors] + [_not(_ast(g.smt, [g]))]
+    assertions += [_or([_and(dividing)] + zeros)] if zeros else dividing
+    s = _solver(False, False, timeout_s, _MODEL)
+    _add(s, assertions)
+    r = s.check()
+    if r == z3.unsat:
+        return _result(Status.VALID, time.perf_counter() - t0)
+    if r != z3.sat:
+        return None
+    m = s.model()
+    if any(z3.is_true(m.eval(z, model_completion=True)) for z in zeros):
+        return None          # a divisor's way out: the general solver says what it means
+    pairs = []
+    for name in sorted(set().union(*(t.consts for t in everything))):
+        v = m.eval(_const(name), model_completion=True)
+        if not z3.is_rational_value(v):
+            return None
+        pairs.append((_const(name), v))
+    for a in asts:
+        inside = [z3.Const(a.var_name(i), a.var_sort(i)) for i in range(a.num_vars())]
+        # de Bruijn index 0 is the last bound variable
+        body = z3.substitute_vars(a.body(), *reversed(inside))
+        check = _solver(False, False, max(0.001, timeout_s - (time.perf_counter() - t0)), _MODEL)
+        check.add(z3.Not(z3.substitute(body, *pairs) if pairs else body))
+        if check.check() != z3.unsat:
+            return None
+    return _result(Status.INVALID, time.perf_counter() - t0, "", _model_values(m, everything))
 
 
 _CONSTS: dict = caches.table("z3: real constants by name")
