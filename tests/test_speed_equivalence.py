@@ -40,7 +40,7 @@ ROOT = HERE.parent
 DATA = HERE / "data"
 CHECK_ALL = DATA / "check_all.json"
 CORPUS = DATA / "corpus_obligations.json"
-CORPUS_TIMEOUT = 3.0
+CORPUS_TIMEOUT = 1.0
 
 
 def _strip_times(x):
