@@ -75,6 +75,41 @@ def _param_bounds(pre, params, to_sympy) -> dict:
     return {p: (lo[p], hi[p]) for p in params if p in lo and p in hi and lo[p] <= hi[p]}
 
 
+def _darboux_signs(field_, clock, formulas, to_sympy, coords, init, dom_p):
+    """``dom_p`` and the sign that every sampled initial state gives each
+    Darboux polynomial of the field (``darboux``: ``p > 0`` is kept by the
+    flow, and the proposer's other cuts come before this one in the chain,
+    so B' < 0 is asked only where they hold)."""
+    import numpy as np
+    from .darboux import darboux, polynomials_of
+    try:
+        ps = darboux(dict(field_, **{clock: sympy.Integer(1)}), clock,
+                     polynomials_of(formulas, to_sympy))
+    except Exception:
+        return dom_p
+    signs = []
+    for p in ps[:6]:
+        try:
+            fn = sympy.lambdify(coords, p, "numpy")
+            with np.errstate(all="ignore"):
+                v = np.broadcast_to(np.asarray(fn(*_cols(init)), float), (len(init),))
+        except Exception:
+            continue
+        if np.all(v > 0):
+            signs.append((fn, 1.0))
+        elif np.all(v < 0):
+            signs.append((fn, -1.0))
+    if not signs:
+        return dom_p
+
+    def pred(cols):
+        ok = np.asarray(dom_p(cols), bool)
+        for fn, s in signs:
+            ok = ok & (s * np.broadcast_to(np.asarray(fn(*cols), float), ok.shape) > 0)
+        return ok
+    return pred
+
+
 def _cols(pts):
     return [pts[:, i] for i in range(pts.shape[1])]
 
@@ -228,6 +263,11 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
         return fn
     init = _sample(init_p, lo, hi, SAMPLES, rng, pins, every,
                    slack_of(conj_all(pre + about_params)))
+    if len(init) == 0:
+        return []
+    dom_p = _darboux_signs(dict(zip(names, fs)), clock, pre + [post] +
+                           ([domain] if domain is not None else []), to_sympy, coords,
+                           init, dom_p)
     bad = _sample(lambda c: bad_p(c) & dom_p(c), lo, hi, SAMPLES, rng,
                   slack=slack_of(conj_all([ir.Not(post)] + ([domain] if domain is not None
                                                              else []) + about_params)))
