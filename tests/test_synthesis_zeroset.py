@@ -8,6 +8,7 @@ the proposals are the same on every run.
 
 from __future__ import annotations
 
+import pytest
 import sympy
 
 from conftest import problem
@@ -38,8 +39,13 @@ def _one(text, **kw):
     return r
 
 
-def test_the_certificate_separates_and_decreases_on_its_zero_set():
-    bs = zeroset.certificates(FIELD, "t", PRE, POST, None, _sym)
+@pytest.fixture(scope="module")
+def fitted():
+    return zeroset.certificates(FIELD, "t", PRE, POST, None, _sym)
+
+
+def test_the_certificate_separates_and_decreases_on_its_zero_set(fitted):
+    bs = fitted
     assert bs, "no certificate"
     b = bs[0]
     assert b.free_symbols <= {X, Y}
@@ -49,8 +55,8 @@ def test_the_certificate_separates_and_decreases_on_its_zero_set():
     assert zeroset.certificates(FIELD, "t", PRE, POST, None, _sym) == bs
 
 
-def test_its_cut_is_proved_by_the_rules_without_synthesis():
-    b = zeroset.certificates(FIELD, "t", PRE, POST, None, _sym)[0]
+def test_its_cut_is_proved_by_the_rules_without_synthesis(fitted):
+    b = fitted[0]
     cut = odecuts.to_ir(b, "t")
     from drillsmt.frontend import printer
     text = problem("Real x; Real y;",
@@ -101,3 +107,35 @@ def test_the_blocks_of_a_product_system():
     # a coupled field is one block: only the whole
     coupled = dict(field, z=Z ** 2 + X)
     assert len(odecuts._blocks(coupled, "t", (pre, post), None)) == 1
+
+
+def test_constants_bounded_by_the_precondition_are_sampled_in_their_intervals():
+    u = sympy.Symbol("u", real=True)
+    field = {"x": -u * X, "y": -Y, "t": ONE}
+    pre = [parse_formula(f) for f in ("1 <= x", "x <= 2", "0 <= y", "y <= 1",
+                                      "1/2 <= u", "u <= 1")]
+    bs = zeroset.certificates(field, "t", pre, parse_formula("!(x >= 3)"), None,
+                              lambda t: to_sympy(t, frozenset({"x", "y", "t"})))
+    assert bs, "no certificate"
+    b = bs[0]
+    assert u not in b.free_symbols and sympy.Poly(b, X, Y).total_degree() == 1
+    assert b.subs({X: sympy.Rational(3, 2), Y: sympy.Rational(1, 2)}) < 0
+    assert b.subs({X: sympy.Rational(7, 2), Y: 0}) > 0
+
+
+def test_the_zero_set_is_asked_only_where_the_darboux_signs_hold():
+    # y > 0 is kept (y' = -y) and holds at the start; below it the field
+    # pushes x down, so no bound x > c is a barrier without it
+    field = {"x": -X + 2 * X ** 2 * Y, "y": -Y, "t": ONE}
+    pre = [parse_formula("x^2 + (-2 + y)^2 < 1/24")]
+    post = parse_formula("!(x <= -2 | y <= -1)")
+    bs = zeroset.certificates(field, "t", pre, post, None,
+                              lambda t: to_sympy(t, frozenset({"x", "y", "t"})))
+    assert bs, "no certificate"
+    for b in bs:
+        lie = sympy.expand(sympy.diff(b, X) * field["x"] + sympy.diff(b, Y) * field["y"])
+        # on B = 0 at a few states with y > 0, B' < 0
+        for yv in (sympy.Rational(1, 2), 2, 5):
+            for xs in sympy.solve(b.subs(Y, yv), X):
+                if xs.is_real:
+                    assert lie.subs({X: xs, Y: yv}) < 0, (b, xs, yv)

@@ -295,7 +295,10 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
     if len(cond) == 0:
         return []
     out: list = []
-    for deg in DEGREES:
+    # with constants sampled in intervals, the barrier condition of a B of
+    # degree 2 kept the solver past 2 s on every corpus case tried (C1,
+    # C2, C3 of Yang, Wu, Lin 2020): only hyperplanes there
+    for deg in DEGREES if not params else DEGREES[:1]:
         monos = sorted(sympy.itermonomials(gens, deg), key=sympy.default_sort_key)
         if len(monos) > MAX_MONOMIALS:
             break
