@@ -51,6 +51,7 @@ SOFT = 100.0           # weight of the condition's mean violation
 ROUNDS = 6              # zero-set rounds per LP
 DENOMINATORS = (20, 100, 1000)
 MAX_CERTIFICATES = 2
+FACE_POINTS = 60        # Newton starts per face of the domain's box
 STEPS = 120             # simulated steps per run (fixed-step RK4)
 
 
@@ -287,6 +288,7 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
     w = (b - a) * 0.5 + 0.1
     rlo, rhi = np.maximum(a - w, lo), np.minimum(b + w, hi)
     cond = _sample(dom_p, rlo, rhi, SAMPLES, rng)
+    faces = _box_faces(domain, names, to_sympy)
     # the zero set is probed beyond the region too: the rule asks B' < 0
     # on all of it, not only near the samples
     k = len(gens)
@@ -322,14 +324,14 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
             continue
         for lam in LAMBDAS:
             c = _fit(m_in, m_bad, m_cond, l_cond, lam, mf, lf, grads, rows, cond, dom_p,
-                     rlo, rhi, wlo, whi, rng, linprog)
+                     rlo, rhi, wlo, whi, rng, linprog, faces)
             if c is None:
                 continue
             for q in _rounded(c, monos):
                 if q in out or not q.free_symbols:
                     continue
                 if _agrees(q, coords, fs_all, inside, bad, cond, dom_p, rlo, rhi, wlo, whi,
-                           rng):
+                           rng, faces):
                     out.append(q)
                     break
             if len(out) >= MAX_CERTIFICATES:
@@ -359,17 +361,63 @@ def _solve(hard, hard_rhs, soft, n, linprog):
     return res.x[:n] if res.status == 0 else None
 
 
-def _zeros(c, mf, grads, rows, pts, dom_p, rlo, rhi):
-    """States of the region near ``B = 0`` (Newton steps from ``pts``), in the domain."""
+def _project(value, grad, y, mask, iters):
+    """Newton steps from ``y`` toward ``value = 0`` along the gradient's
+    components where ``mask`` is 1 (a face's pinned coordinate stays)."""
     import numpy as np
-    y = pts.copy()
     with np.errstate(all="ignore"):
-        for _ in range(6):
-            bv = rows(mf, y) @ c
-            g = np.column_stack([rows(gf, y) @ c for gf in grads])
+        for _ in range(iters):
+            bv = value(y)
+            g = grad(y) * mask
             nn = np.sum(g * g, axis=1)
-            step = np.where(nn > 1e-12, bv / np.where(nn > 1e-12, nn, 1.0), 0.0)
-            y = y - step[:, None] * g
+            y = y - (np.where(nn > 1e-12, bv / np.where(nn > 1e-12, nn, 1.0), 0.0))[:, None] * g
+    return y
+
+
+def _face_starts(pts, faces):
+    """(starts, masks): ``pts`` free, and copies of them on each face of the
+    domain's box (``faces``: (coordinate, value)), that coordinate pinned:
+    the zero set meets the domain's boundary there, where B' is often
+    largest."""
+    import numpy as np
+    starts, masks = [pts], [np.ones_like(pts)]
+    for i, v in faces:
+        p = pts[::max(1, len(pts) // FACE_POINTS)].copy()
+        p[:, i] = v
+        m = np.ones_like(p)
+        m[:, i] = 0.0
+        starts.append(p)
+        masks.append(m)
+    return np.vstack(starts), np.vstack(masks)
+
+
+def _box_faces(domain, names, to_sympy) -> list:
+    """(coordinate, number) of the domain's atoms ``x <= c``, ``x >= c``."""
+    out = []
+    if domain is None:
+        return out
+    from ..frontend.walk import conjuncts
+    for a in conjuncts(domain):
+        if not isinstance(a, ir.Cmp) or a.op not in ("<", "<=", ">", ">="):
+            continue
+        for l, r in ((a.left, a.right), (a.right, a.left)):
+            if isinstance(l, ir.Var) and l.name in names and not free_symbols(r):
+                try:
+                    out.append((names.index(l.name), float(to_sympy(r))))
+                except Exception:
+                    pass
+    return out[:8]
+
+
+def _zeros(c, mf, grads, rows, pts, dom_p, rlo, rhi, faces=()):
+    """States of the region near ``B = 0`` (Newton steps from ``pts``, and
+    from their copies on the domain's faces), in the domain."""
+    import numpy as np
+    starts, masks = _face_starts(pts, faces)
+    with np.errstate(all="ignore"):
+        y = _project(lambda p: rows(mf, p) @ c,
+                     lambda p: np.column_stack([rows(gf, p) @ c for gf in grads]),
+                     starts, masks, 6)
         bv = rows(mf, y) @ c
         ok = np.all(np.isfinite(y), axis=1) & (np.abs(bv) < 1e-6) & \
             np.all(y >= rlo, axis=1) & np.all(y <= rhi, axis=1)
@@ -381,7 +429,7 @@ def _zeros(c, mf, grads, rows, pts, dom_p, rlo, rhi):
 
 
 def _fit(m_in, m_bad, m_cond, l_cond, lam, mf, lf, grads, rows, cond, dom_p, rlo, rhi,
-         wlo, whi, rng, linprog):
+         wlo, whi, rng, linprog, faces=()):
     """Coefficients of B from the LP and its zero-set rounds, or None."""
     import numpy as np
     n = m_in.shape[1]
@@ -397,7 +445,7 @@ def _fit(m_in, m_bad, m_cond, l_cond, lam, mf, lf, grads, rows, cond, dom_p, rlo
                    soft, n, linprog)
         if c is None:
             return None
-        z = _zeros(c, mf, grads, rows, probe, dom_p, wlo, whi)
+        z = _zeros(c, mf, grads, rows, probe, dom_p, wlo, whi, faces)
         if len(z) == 0:
             return c
         with np.errstate(all="ignore"):
@@ -423,9 +471,11 @@ def _rounded(c, monos):
     return out
 
 
-def _agrees(b, gens, fs, inside, bad, cond, dom_p, rlo, rhi, wlo, whi, rng) -> bool:
+def _agrees(b, gens, fs, inside, bad, cond, dom_p, rlo, rhi, wlo, whi, rng,
+            faces=()) -> bool:
     """The samples agree with the rounded ``B < 0``: inside and run states
-    below 0, unsafe states above, ``B' < 0`` on its sampled zero set."""
+    below 0, unsafe states above, ``B' < 0`` on its sampled zero set (also
+    where it meets the domain's faces)."""
     import numpy as np
     bf = sympy.lambdify(gens, b, "numpy")
     lie = sympy.expand(sum(sympy.diff(b, g) * f for g, f in zip(gens, fs)))
@@ -438,11 +488,9 @@ def _agrees(b, gens, fs, inside, bad, cond, dom_p, rlo, rhi, wlo, whi, rng) -> b
         gl = [sympy.lambdify(gens, sympy.diff(b, g), "numpy") for g in gens]
         y = np.vstack([cond, rng.uniform(rlo, rhi, size=(2 * len(cond), len(rlo))),
                        rng.uniform(wlo, whi, size=(2 * len(cond), len(rlo)))])
-        for _ in range(8):
-            bv = val(bf, y)
-            g = np.column_stack([val(f, y) for f in gl])
-            nn = np.sum(g * g, axis=1)
-            y = y - (np.where(nn > 1e-12, bv / np.where(nn > 1e-12, nn, 1.0), 0.0))[:, None] * g
+        starts, masks = _face_starts(y, faces)
+        y = _project(lambda p: val(bf, p), lambda p: np.column_stack([val(f, p) for f in gl]),
+                     starts, masks, 8)
         ok = np.all(np.isfinite(y), axis=1) & (np.abs(val(bf, y)) < 1e-8)
         try:
             ok &= np.asarray(dom_p(_cols(y)), bool)
