@@ -42,6 +42,19 @@ def test_statements_are_read_from_descriptions(tmp_path):
     assert _stated(str(tmp_path / "missing.kyx")) == {}
 
 
+def test_a_statement_written_with_escapes_is_read(tmp_path):
+    # the file's text is screened before its second parse: the word spelled
+    # with escapes (decoded by the parser) must still be found
+    f = tmp_path / "x.kyx"
+    f.write_text('ArchiveEntry "one"\nDescription "\\x45xpected: \\u0072efuted.".\n'
+                 'ProgramVariables Real x; End.\nProblem x>=0 -> [x:=x+1;]x>=0 End.\nEnd.\n')
+    assert _stated(str(f)) == {"one": Verdict.REFUTED}
+    g = tmp_path / "y.kyx"
+    g.write_text('ArchiveEntry "one"\nDescription "nothing stated".\n'
+                 'Problem \\forall x (x>=0 -> x+1>0) End.\nEnd.\n')
+    assert _stated(str(g)) == {}
+
+
 def test_exit_code_with_and_without_expect():
     def run(*a):
         return subprocess.run([sys.executable, "-m", "drillsmt", "check", str(FLAWED),

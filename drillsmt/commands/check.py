@@ -281,6 +281,11 @@ def _selection(patterns, files):
 
 
 _EXPECTED = re.compile(r"\bExpected:\s*(proved|refuted|unproved)\.", re.I)
+# A Description can match _EXPECTED only if the file's text holds the word
+# (case as there) or an escape that the parser decodes into letters
+# (``parser.string``: unicode_escape's \x, \u, \U, \N and octal escapes)
+_MAY_STATE = re.compile(r"expected", re.I)
+_LETTER_ESCAPE = re.compile(r"\\[xuUN0-7]")
 
 
 def _stated(path: str) -> dict:
@@ -291,7 +296,10 @@ def _stated(path: str) -> dict:
     from ..checker import read_text
     from ..verdict import Verdict
     try:
-        archive = parse_archive(read_text(path), path, recover=True)
+        text = read_text(path)
+        if not _MAY_STATE.search(text) and not _LETTER_ESCAPE.search(text):
+            return {}        # no Description can state one: no second parse of the file
+        archive = parse_archive(text, path, recover=True)
     except Exception:        # noqa: BLE001 - only the expectation is lost
         return {}
     out = {}
