@@ -30,7 +30,7 @@ from .. import caches
 from ..errors import Unsupported
 from ..frontend import ir, printer
 from ..frontend.elaborate import Model
-from ..frontend.walk import (bound_vars, conj, conjuncts, fresh_name, free_symbols,
+from ..frontend.walk import (bound_vars, children, conj, conjuncts, fresh_name, free_symbols,
                              has_modality, nodes, substitute, term_symbols)
 from .lie import (NotDifferentiable, barrier_condition, dbx_condition, di_condition, divisors,
                   to_ir, to_rat)
@@ -147,9 +147,19 @@ class ObligationGenerator:
         self._solutions: dict = {}      # ODE -> polynomial solution or None
         self._placeheld: dict = {}      # cut -> the cut with old() as placeholders
         self._suffixes: dict = {}       # obligation number -> extra ids named after it (_extra)
+        self._dividing: dict = {}       # id(term) -> (term, does it divide?) for the store's values
         self.sites: list = []           # for the sanity diagnostics only (obligations.Site)
 
     # ------------------------------------------------------------ helpers
+    def _divides(self, t) -> bool:
+        """``_divides(t)``, once per store value: the values of a store are
+        the same objects on every later obligation of its branch (the term
+        is kept with its answer, so that its id stays its own)."""
+        hit = self._dividing.get(id(t))
+        if hit is None or hit[0] is not t:
+            hit = self._dividing[id(t)] = (t, _divides(t))
+        return hit[1]
+
     def fresh(self, base: str) -> str:
         name = fresh_name(base, self.taken)
         self.taken.add(name)
@@ -158,7 +168,7 @@ class ObligationGenerator:
     def obligation(self, st: State, rule: str, goal: Optional[ir.Formula], *,
                    failure: str = "", note: str = "", exact: Optional[bool] = None) -> Obligation:
         self.count += 1
-        if goal is not None and _divides(goal) and not any(_divides(v) for _, v in st.store):
+        if goal is not None and _divides(goal) and not any(self._divides(v) for _, v in st.store):
             # (a division the program made, y := x/x, is no guarded one:
             # a run divides by zero there whatever the goal says)
             st, goal = _introduce(st, goal)
@@ -659,8 +669,28 @@ def exp_solution(field: Dict[str, ir.Term]):
     return out, rates
 
 
+_PAIRS = (ir.Cmp, ir.And, ir.Or, ir.Imply, ir.Equiv)
+_LEAVES = (ir.Var, ir.Number, ir.TrueF, ir.FalseF)
+
+
 def _divides(f) -> bool:
-    return any(isinstance(n, ir.BinOp) and n.op == "/" for n in nodes(f))
+    """Does some node of ``f`` divide (a BinOp "/")? The walk of ``nodes``,
+    with the common nodes' children read directly (it runs on every goal)."""
+    todo = [f]
+    while todo:
+        n = todo.pop()
+        cls = type(n)
+        if cls is ir.BinOp:
+            if n.op == "/":
+                return True
+            todo.append(n.left)
+            todo.append(n.right)
+        elif cls in _PAIRS:
+            todo.append(n.left)
+            todo.append(n.right)
+        elif cls not in _LEAVES:
+            todo.extend(children(n))
+    return False
 
 
 def _introduce(st: State, goal: ir.Formula):
