@@ -431,7 +431,8 @@ def _bounded(model, options: opts.Options):
             warnings.simplefilter("ignore", RuntimeWarning)
             r = bmc.run(model, options.bmc_depth,
                         timeout=min(options.timeout, options.bmc_timeout),
-                        seconds=options.bmc_seconds, queries=options.bmc_queries)
+                        seconds=options.bmc_seconds, queries=options.bmc_queries,
+                        trace=options.traces)
     except Unsupported as e:
         return None, f"bmc: not run ({e.construct})"
     except Exception as e:    # BMC is a search: a bug in it must not change a verdict

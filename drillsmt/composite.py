@@ -255,9 +255,10 @@ class _Composite:
         """The report's view of a confirmed witness: the float run for the
         plot (advice: None when the simulator cannot follow it). ``trace``:
         that run as its proposer simulated it already (bmc's, of this very
-        program, start and decisions), else simulated here."""
+        program, start and decisions), else simulated here; none without
+        ``options.traces``."""
         from .dynamics import bmc
-        if trace is None:
+        if trace is None and self.options.traces:
             trace = bmc.float_trace(f.program, start, decisions)
         return Witness(diamond=printer.formula(f), text=text, trace=trace,
                        model=replace(self.model, problem=ir.Imply(pin, ir.Box(f.program,
@@ -272,7 +273,7 @@ class _Composite:
         try:
             r = bmc.run(model, max(WITNESS_DEPTH, self.options.bmc_depth), reach=f.body,
                         timeout=min(self.timeout, self.options.bmc_timeout),
-                        seconds=self.options.bmc_seconds)
+                        seconds=self.options.bmc_seconds, trace=self.options.traces)
             if r.status == bmc.FOUND:
                 yield tuple(r.start), tuple(r.decisions), r.trace
             else:

@@ -89,6 +89,10 @@ class Options:
     and ``synthesis_seconds`` (a safety cap) per entry;
     ``ignore_annotations``: check as if there were no ``@invariant``
     annotations and no Tactic.
+    ``traces``: simulate the float runs of counterexamples found by bounded
+    model checking (``Counterexample.run``: JSON, ``-v``, reports) and of
+    diamond witnesses (plots, with ``explain``); the checker's verdicts and
+    messages never read them.
     ``report_dir`` / ``certificate``: where the command writes them (None:
     not written); the checker never reads them. ``deadline``: the run's
     budget (``check --max-seconds``), see ``within_budget``.
@@ -113,6 +117,7 @@ class Options:
     synthesis_seconds: float = SYNTHESIS_SECONDS
     synthesis_obligations: int = SYNTHESIS_OBLIGATIONS
     ignore_annotations: bool = False
+    traces: bool = True
     report_dir: Optional[str] = None
     certificate: Optional[str] = None
     # the whole run's wall-clock budget (``--max-seconds``): a time.monotonic()

@@ -106,6 +106,8 @@ def options_of(args, budget: "progress.Budget | None" = None) -> opts.Options:
                         memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
+                        # the float runs are shown only by --json, -v and --report
+                        traces=bool(args.json or args.verbose or args.report is not None),
                         report_dir=args.report, certificate=args.certificate,
                         deadline=(budget or progress.Budget(args.max_seconds)).deadline)
 

@@ -623,7 +623,7 @@ def _attempt(ctx: _Ctx, j: int, pin, timeout: float, deadline: float, split: boo
 
 def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
         timeout: float = QUERY_TIMEOUT, seconds: float = 0.0, min_depth: int = 0,
-        pin: bool = True, queries: int = 0, on_depth=None) -> BmcResult:
+        pin: bool = True, queries: int = 0, on_depth=None, trace: bool = True) -> BmcResult:
     """Search for a run of depth ``min_depth`` .. ``depth`` that violates the
     postcondition (``reach`` None) or ends in ``reach``: iterative
     deepening, each depth asked in turn while the budget lasts.
@@ -633,7 +633,8 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
     ``seconds``: an overall cap (0: none), only a safety net; ``timeout``:
     per query over symbolic constants; ``pin``: where that query is not
     decided, try ``pin_schedule``; ``on_depth(row)``: called with each
-    depth's row as it completes."""
+    depth's row as it completes. ``trace``: simulate the run found in floats
+    (``float_trace``, for plots and JSON); False: ``BmcResult.trace`` is None."""
     t0 = time.perf_counter()
     deadline = t0 + seconds if seconds else 0.0
     parts = problem_parts(model.problem)
@@ -729,7 +730,7 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
             on_depth(row)
         if status == "found":
             start, decisions, steps, final, how, violated = found
-            tr = float_trace(program, start, decisions)
+            tr = float_trace(program, start, decisions) if trace else None
             pinned = (" (found with some constants fixed: "
                       + ", ".join(f"{k} = {v}" for k, v in row["pinned"].items()) + ")"
                       if "pinned" in row else "")
