@@ -26,7 +26,9 @@ so that exit codes stay those of ``check all``.
 imports z3 and sympy first and then reports the processor time of that
 import (the floor's work), of the rest of the main process, and of the
 solver processes it started (the Z3 workers, counted once they are reaped):
-where the time goes, as medians.
+where the time goes, as medians. The parts leave out the interpreter's
+start and exit: ``python -m drillsmt`` skips the teardown
+(``drillsmt/__main__.py``), which the floor pays (about 0.2-0.4 s here).
 
 Usage:  python benchmarks/check_all_vs_floor.py [-n N] [--json FILE] [--against DIR] [--lean]
         [--no-bytecode] [--paths P ...] [--breakdown]

@@ -1,5 +1,41 @@
+"""``python -m drillsmt``: the command line (``drillsmt.cli``).
+
+A command that returns has printed and written everything and closed its
+files; the process then leaves without the interpreter's teardown
+(``os._exit`` after the exit functions and a flush of the standard
+streams). Freeing the sympy and Z3 objects one by one takes about half a
+second after ``check all`` and changes nothing: the operating system
+reclaims the memory at once. The interpreter exits as usual where that
+cannot be done cleanly: when this module is not the program itself (run
+by a profiler or another tool through ``runpy``, which has work of its own
+left), when a thread other than the main one is alive, or when a standard
+stream does not flush (a closed pipe: the usual exit reports it).
+
+What it must never do: leave before the command's output is flushed and
+the exit functions have run, or exit with another code than the command's.
+"""
+
+import atexit
+import os
 import sys
+import threading
 
 from .cli import main
 
-sys.exit(main())
+
+def _leave(code) -> None:
+    code = 0 if code is None else code
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    program = spec is not None and spec.name == "drillsmt.__main__"
+    if not program or not isinstance(code, int) or threading.active_count() > 1:
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        sys.exit(code)
+    os._exit(code)
+
+
+_leave(main())
