@@ -16,11 +16,20 @@ the exit functions have run, or exit with another code than the command's.
 """
 
 import atexit
+import gc
 import os
 import sys
 import threading
 
-from .cli import main
+# A command allocates a few hundred thousand objects that mostly live until
+# it ends (sympy's caches, the IR, parsed Z3 formulas): with the default
+# thresholds the collector traverses them some 250 times (0.1-0.15 s of a
+# ``check all``). Collected as usual, only less often; set where this module
+# runs as the program (also under runpy: a profiler), never on import by a tool.
+if __name__ == "__main__":
+    gc.set_threshold(50_000, 20, 10)
+
+from .cli import main  # noqa: E402
 
 
 def _leave(code) -> None:
