@@ -1,4 +1,5 @@
-"""``python -m drillsmt``: the command line (``drillsmt.cli``).
+"""``python -m drillsmt`` and the installed ``drillsmt`` script (``run``):
+the command line (``drillsmt.cli``).
 
 A command that returns has printed and written everything and closed its
 files; the process then leaves without the interpreter's teardown
@@ -21,21 +22,24 @@ import os
 import sys
 import threading
 
-# A command allocates a few hundred thousand objects that mostly live until
-# it ends (sympy's caches, the IR, parsed Z3 formulas): with the default
-# thresholds the collector traverses them some 250 times (0.1-0.15 s of a
-# ``check all``). Collected as usual, only less often; set where this module
-# runs as the program (also under runpy: a profiler), never on import by a tool.
-if __name__ == "__main__":
+
+def _collect_less() -> None:
+    """A command allocates a few hundred thousand objects that mostly live
+    until it ends (sympy's caches, the IR, parsed Z3 formulas): with the
+    default thresholds the collector traverses them some 250 times (0.1-0.15
+    s of a ``check all``). Collected as usual, only less often; set only
+    where this module is the program, never on import by a tool."""
     gc.set_threshold(50_000, 20, 10)
+
+
+if __name__ == "__main__":        # (also under runpy, a profiler's: harmless)
+    _collect_less()
 
 from .cli import main  # noqa: E402
 
 
-def _leave(code) -> None:
+def _leave(code, program: bool) -> None:
     code = 0 if code is None else code
-    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
-    program = spec is not None and spec.name == "drillsmt.__main__"
     if not program or not isinstance(code, int) or threading.active_count() > 1:
         sys.exit(code)
     atexit._run_exitfuncs()
@@ -47,4 +51,15 @@ def _leave(code) -> None:
     os._exit(code)
 
 
-_leave(main())
+def run() -> None:
+    """The installed ``drillsmt`` script's entry point (pyproject.toml): the
+    program itself, as ``python -m drillsmt`` is."""
+    _collect_less()
+    _leave(main(), True)
+
+
+if __name__ == "__main__":
+    # the program, unless a tool runs this module through runpy (then
+    # ``__main__`` is the tool's own module, with work of its own left)
+    _spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    _leave(main(), _spec is not None and _spec.name == "drillsmt.__main__")

@@ -41,3 +41,18 @@ def test_a_tool_running_the_module_through_runpy_gets_control_back(tmp_path):
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                        text=True, timeout=120)
     assert p.stdout.splitlines()[-1] == "back with 0", p.stdout + p.stderr
+
+
+def test_the_installed_script_is_the_program_too(tmp_path):
+    assert 'drillsmt = "drillsmt.__main__:run"' in (ROOT / "pyproject.toml").read_text()
+    f = tmp_path / "a.kyx"
+    f.write_text(ARCHIVE * 400)
+    code = ("import sys\n"
+            f"sys.argv = ['drillsmt', 'upgrade', {str(f)!r}]\n"
+            "from drillsmt.__main__ import run\n"
+            "run()\n"
+            "print('not left')\n")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.count("End.") == 800, p.stderr
+    assert "not left" not in p.stdout
