@@ -32,11 +32,22 @@ def _one(text, name="<test>", **kw):
 
 
 # ------------------------------------------------------ the paper's models
+_UNANNOTATED: dict = {}
+
+
+def _unannotated(path):
+    """The check of ``path`` with its annotations ignored, once per test
+    process (model 4's is read by two tests and takes seconds)."""
+    if path not in _UNANNOTATED:
+        _UNANNOTATED[path] = check_file(str(path), ignore_annotations=True, **FAST)[0]
+    return _UNANNOTATED[path]      # model 5: the model
+
+
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow)
                                   if p.name.startswith(("3", "4", "5")) else p for p in MODELS],
                          ids=lambda p: p.stem)
 def test_models_without_any_annotation_are_proved(path):
-    r = check_file(str(path), ignore_annotations=True, **FAST)[0]   # model 5: the model
+    r = _unannotated(path)
     assert r.verdict == Verdict.PROVED, r.message
 
 
@@ -49,7 +60,7 @@ def test_without_synthesis_model_4_without_annotations_is_not_proved():
 
 @pytest.mark.slow
 def test_model_4_proof_names_the_synthesised_cut_in_kyx_syntax():
-    [r] = check_file(str(ENCODINGS / "4-time-triggered.kyx"), ignore_annotations=True, **FAST)
+    r = _unannotated(ENCODINGS / "4-time-triggered.kyx")
     assert r.verdict == Verdict.PROVED
     used = [n for n in r.notes if n.startswith("synthesised @invariant(")]
     assert used, r.notes
@@ -67,20 +78,6 @@ def test_model_4_proof_names_the_synthesised_cut_in_kyx_syntax():
 
 M2 = (ENCODINGS / "2-angular-motion.kyx").read_text()
 M4 = (ENCODINGS / "4-time-triggered.kyx").read_text()
-M4_CUTS = [
-    "w <= old(w) + (u - friction)/Jr*t",
-    "(u - friction)/Jr >= 0 -> pos <= old(pos) + a1*wob*t + a2*((u - friction)/Jr*t^2/2 + old(w)*t)",
-    "(u - friction)/Jr < 0  -> pos <= old(pos) + a1*wob*t + a2*old(w)*t",
-    "(wob = 0 & u = 0) -> a2*Jr*w/c <= d - pos",
-]
-
-
-def _drop_cut(text, cut):
-    # remove one cut of the chain, with its separating comma
-    for pat in (cut + ",\n", ",\n      " + cut):
-        if pat in text:
-            return text.replace(pat, "" if pat.endswith("\n") else "", 1)
-    raise AssertionError(cut)
 
 
 @pytest.mark.slow
@@ -93,19 +90,8 @@ def test_model_2_without_its_ode_cut_is_proved():
     assert any("synthesised" in n for n in r.notes)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("k", range(4))
-def test_model_4_with_one_cut_removed_is_proved(k):
-    text = _drop_cut(M4, M4_CUTS[k])
-    r = _one(text)
-    assert r.verdict == Verdict.PROVED, r.message
-
-
-@pytest.mark.slow
-def test_model_4_without_its_loop_invariant_is_proved():
-    text = M4.replace("*@invariant(pos <= d & a2*Jr*w/c <= d - pos & w >= 0)", "*")
-    assert text != M4
-    assert _one(text).verdict == Verdict.PROVED
+# Model 4 with one cut or its loop invariant removed: among the 31 subsets
+# of test_synthesis_subsets (drop1 ... drop4, drop0).
 
 
 # --------------------------------------------------- never a wrong proved
@@ -161,10 +147,9 @@ def test_proof_only_variants_are_proved_with_synthesis(path, monkeypatch):
     # safe models whose hand proof is too weak: synthesis finds what they lack
     # (the safety cap in seconds raised: the counted budget decides)
     from drillsmt import options
+    # (without synthesis they are not proved: test_flawed)
     [r] = check_file(str(path), **FAST, options=options.DEFAULT.but(synthesis_seconds=600.0))
     assert r.verdict == Verdict.PROVED, r.message
-    [r] = check_file(str(path), **{**FAST, "synthesis": False})
-    assert r.verdict != Verdict.PROVED
 
 
 def test_polynomial_first_integral():

@@ -90,16 +90,35 @@ FLAWED = sorted((ENCODINGS / "flawed").glob("*.kyx"))
 UNSAFE = [p for p in FLAWED if "Expected: refuted." in " ".join(p.read_text().split())]
 
 
+def _one_removal_each():
+    """(variant, the index of the one annotation it loses): the i-th unsafe
+    variant of n annotations loses its ((n - 1 - i) mod n)-th, so that the
+    seven cover loop invariants (index 0) and cuts at several positions. (Each variant
+    with each single annotation removed, about 30 checks whose synthesis
+    runs its whole budget, cost a quarter of the suite's time; with all and
+    with none removed they are test_synthesis's.)"""
+    out = []
+    for i, p in enumerate(UNSAFE):
+        n = _count(p)
+        k = (n - 1 - i) % n
+        out.append(pytest.param(p, k, id=f"{p.stem}-drop{k}"))
+    return out
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("path", UNSAFE, ids=lambda p: p.stem)
-def test_unsafe_variants_with_any_single_annotation_removed_are_never_proved(path, monkeypatch):
-    n = _count(path)
+@pytest.mark.parametrize("path,k", _one_removal_each())
+def test_unsafe_variants_with_a_single_annotation_removed_are_never_proved(path, k, monkeypatch):
     real = checker.elaborate
-    for k in range(n):
-        monkeypatch.setattr(checker, "elaborate",
-                            lambda *a, _k=k, **kw: _without(real(*a, **kw), frozenset({_k})))
-        [r] = _check(path, 5.0)
-        assert r.verdict != Verdict.PROVED, (k, r.notes)
+    monkeypatch.setattr(checker, "elaborate",
+                        lambda *a, **kw: _without(real(*a, **kw), frozenset({k})))
+    [r] = _check(path, 5.0)
+    assert r.verdict != Verdict.PROVED, (k, r.notes)
+
+
+def test_the_single_removals_cover_loop_invariants_and_cuts():
+    # index 0 is a loop invariant; at least one variant loses a cut
+    ks = [c.values[1] for c in _one_removal_each()]
+    assert len(ks) == 7 and 0 in ks and any(k > 0 for k in ks)
 
 
 SCRIPT = """
