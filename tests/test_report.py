@@ -40,9 +40,11 @@ def flawed_reports(tmp_path_factory):
              ENCODINGS / "flawed" / "4-without-coasting-cut.kyx"]
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        # the hand proof's failure is the subject (synthesis would prove it)
+        # the hand proof's failure is the subject (synthesis would prove it);
+        # both verdicts come from replaying the failed obligations, so the
+        # falsification search and BMC (18 s on the safe variant) are off
         code = cli.main(["check", *map(str, files), "--json", "--report", str(out_dir),
-                         "--no-synthesis"])
+                         "--no-synthesis", "--search", "0", "--bmc", "0"])
     doc = json.loads(buf.getvalue())
     return code, out_dir, {r["file"].split("/")[-1]: r for r in doc["results"]}
 
