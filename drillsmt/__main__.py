@@ -40,9 +40,13 @@ from .cli import main  # noqa: E402
 
 def _leave(code, program: bool) -> None:
     code = 0 if code is None else code
-    if not program or not isinstance(code, int) or threading.active_count() > 1:
+    # atexit has no public way to run its functions early: its private one,
+    # where this Python has it; else the usual (slower, equally right) exit
+    run_exit_functions = getattr(atexit, "_run_exitfuncs", None)
+    if not program or not isinstance(code, int) or threading.active_count() > 1 \
+            or run_exit_functions is None:
         sys.exit(code)
-    atexit._run_exitfuncs()
+    run_exit_functions()
     try:
         sys.stdout.flush()
         sys.stderr.flush()
