@@ -106,6 +106,8 @@ def options_of(args, budget: "progress.Budget | None" = None) -> opts.Options:
                         memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
+                        # the float runs are shown only by --json, -v and --report
+                        traces=bool(args.json or args.verbose or args.report is not None),
                         report_dir=args.report, certificate=args.certificate,
                         deadline=(budget or progress.Budget(args.max_seconds)).deadline)
 
@@ -281,6 +283,11 @@ def _selection(patterns, files):
 
 
 _EXPECTED = re.compile(r"\bExpected:\s*(proved|refuted|unproved)\.", re.I)
+# A Description can match _EXPECTED only if the file's text holds the word
+# (case as there) or an escape that the parser decodes into letters
+# (``parser.string``: unicode_escape's \x, \u, \U, \N and octal escapes)
+_MAY_STATE = re.compile(r"expected", re.I)
+_LETTER_ESCAPE = re.compile(r"\\[xuUN0-7]")
 
 
 def _stated(path: str) -> dict:
@@ -291,7 +298,10 @@ def _stated(path: str) -> dict:
     from ..checker import read_text
     from ..verdict import Verdict
     try:
-        archive = parse_archive(read_text(path), path, recover=True)
+        text = read_text(path)
+        if not _MAY_STATE.search(text) and not _LETTER_ESCAPE.search(text):
+            return {}        # no Description can state one: no second parse of the file
+        archive = parse_archive(text, path, recover=True)
     except Exception:        # noqa: BLE001 - only the expectation is lost
         return {}
     out = {}
