@@ -36,26 +36,26 @@ def _placeheld(f: ir.Formula) -> ir.Formula:
     return map_formula_terms(f, lambda t: map_term(t, leaf))
 
 
-def _slack(f, env, to_sympy, cache):
+def slack(f, env, to_sympy, cache):
     """min over the points of how much ``f`` holds (>= 0: holds; < 0:
     fails), as a numpy array, or None if ``f`` cannot be evaluated."""
     import numpy as np
     if isinstance(f, ir.And):
-        a, b = _slack(f.left, env, to_sympy, cache), _slack(f.right, env, to_sympy, cache)
+        a, b = slack(f.left, env, to_sympy, cache), slack(f.right, env, to_sympy, cache)
         return None if a is None or b is None else np.minimum(a, b)
     if isinstance(f, ir.Or):
-        a, b = _slack(f.left, env, to_sympy, cache), _slack(f.right, env, to_sympy, cache)
+        a, b = slack(f.left, env, to_sympy, cache), slack(f.right, env, to_sympy, cache)
         return None if a is None or b is None else np.maximum(a, b)
     if isinstance(f, ir.Imply):
-        return _slack(ir.Or(ir.Not(f.left), f.right), env, to_sympy, cache)
+        return slack(ir.Or(ir.Not(f.left), f.right), env, to_sympy, cache)
     if isinstance(f, ir.Not) and isinstance(f.arg, ir.Cmp):
         flip = {"<": ">=", "<=": ">", ">": "<=", ">=": "<", "=": "!=", "!=": "="}
-        return _slack(ir.Cmp(flip[f.arg.op], f.arg.left, f.arg.right), env, to_sympy, cache)
+        return slack(ir.Cmp(flip[f.arg.op], f.arg.left, f.arg.right), env, to_sympy, cache)
     if isinstance(f, ir.Not) and isinstance(f.arg, (ir.And, ir.Or)):
         a, b = f.arg.left, f.arg.right
         g = ir.Or(ir.Not(a), ir.Not(b)) if isinstance(f.arg, ir.And) else \
             ir.And(ir.Not(a), ir.Not(b))
-        return _slack(g, env, to_sympy, cache)
+        return slack(g, env, to_sympy, cache)
     if isinstance(f, ir.TrueF):
         return np.full(next(iter(env.values())).shape, np.inf)
     if not isinstance(f, ir.Cmp):
@@ -156,7 +156,7 @@ def keep(cands: List[ir.Formula], field_, clock: str, ghost: bool, pre, domain,
     cache: dict = {}
     for i, c in enumerate(cands):
         try:
-            s = _slack(_placeheld(c), env, to_sympy, cache)
+            s = slack(_placeheld(c), env, to_sympy, cache)
         except Exception:
             s = None
         if s is not None and np.any(np.isfinite(s) & (s < 0)):

@@ -256,11 +256,11 @@ def certificates(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Fo
     lo = [-scale] * len(gens) + [bounds[p][0] for p in params]
     hi = [scale] * len(gens) + [bounds[p][1] for p in params]
     pins = _pins(pre, names, to_sympy)
-    from .sampling import _slack
+    from .sampling import slack
 
     def slack_of(f):
         def fn(cols):
-            return _slack(f, dict(zip(every, cols)), to_sympy, {})
+            return slack(f, dict(zip(every, cols)), to_sympy, {})
         return fn
     init = _sample(init_p, lo, hi, SAMPLES, rng, pins, every,
                    slack_of(conj_all(pre + about_params)))
