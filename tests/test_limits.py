@@ -123,6 +123,16 @@ def test_jobs_give_the_same_verdicts_and_reports():
     assert a == b
 
 
+def _as_from_a_shell():
+    """Ctrl-C as a terminal's shell leaves it to the command it starts:
+    delivered, with the default action. A child inherits an ignored SIGINT
+    (and a blocked one): a non-interactive shell starts its background jobs
+    with SIGINT ignored, so a suite started as `bash .ci/run &` gave the
+    command an ignored Ctrl-C, and it ran its 60 s query to the end."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+
+
 @pytest.mark.skipif(bool(cvc5backend.missing()), reason="needs a slow solver: cvc5")
 def test_ctrl_c_stops_cleanly_and_prints_what_was_decided(tmp_path):
     hard = tmp_path / "z-hard.kyx"
@@ -132,7 +142,7 @@ def test_ctrl_c_stops_cleanly_and_prints_what_was_decided(tmp_path):
                           str(ENCODINGS / "1-basic-motion.kyx"), str(hard), "--solver", "cvc5",
                           "--timeout", "60", "--search", "0"],
                          cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+                         text=True, preexec_fn=_as_from_a_shell)
     deadline = time.time() + 30
     out = ""
     while time.time() < deadline:         # wait until model 1 is decided
