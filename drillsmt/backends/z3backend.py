@@ -237,9 +237,10 @@ def contradictory_query(q: Query, timeout_s: float) -> Tuple[bool, float]:
     return s.check() == z3.unsat, time.perf_counter() - t0
 
 
-def _assertions(hs, goal):
+def _assertions(hs, goal, dropped=()):
     """What must be unsatisfiable for ``hs -> goal`` to be valid with every
-    divisor non-zero (``goal`` None: for ``hs`` to be contradictory).
+    divisor non-zero (``goal`` None: for ``hs`` to be contradictory); the
+    divisors of the texts ``dropped`` (hypotheses left out) count too.
 
     Z3 gives x/0 one fixed value, so hypotheses that divide by zero can be
     contradictory for that reason alone (1/y > 1/(y*y) with y = 0), and
@@ -249,10 +250,11 @@ def _assertions(hs, goal):
     Returns (assertions, [(divisor as text, "divisor = 0" AST)])."""
     texts = hs + ([goal] if goal is not None else [])
     divisors: dict = {}
-    for t in texts:
+    for t in texts + list(dropped):
         for shown, smt in t.divisors:
             divisors.setdefault(smt, shown)
-    zeros = [(shown, _ast(f"(= {smt} 0.0)", texts)) for smt, shown in divisors.items()]
+    zeros = [(shown, _ast(f"(= {smt} 0.0)", texts + list(dropped)))
+             for smt, shown in divisors.items()]
     plain = [_ast(h.smt, [h]) for h in hs if not h.divisors]
     plain += [_ast(fact, texts) for fact in smtlib.root_facts(texts)]    # roots' definitions
     dividing = [_ast(h.smt, [h]) for h in hs if h.divisors]
@@ -328,18 +330,9 @@ def _without_foralls(hs, g, timeout_s: float, t0: float) -> Optional[SolverResul
         return None
     rest = [h for h in hs if not h.quantified]
     everything = hs + [g]
-    # ``_assertions`` without the dropped hypotheses, but with every
-    # divisor of the whole query, theirs too, as a way out: H0 & ((H1 &
-    # !goal) | d1 = 0 | ...). The whole query's assertions imply these.
-    divisors: dict = {}
-    for t in everything:
-        for shown, smt in t.divisors:
-            divisors.setdefault(smt, shown)
-    zeros = [_ast(f"(= {smt} 0.0)", everything) for smt in divisors]
-    assertions = [_ast(h.smt, [h]) for h in rest if not h.divisors]
-    assertions += [_ast(fact, rest + [g]) for fact in smtlib.root_facts(rest + [g])]
-    dividing = [_ast(h.smt, [h]) for h in rest if h.divisors] + [_not(_ast(g.smt, [g]))]
-    assertions += [_or([_and(dividing)] + zeros)] if zeros else dividing
+    # without the dropped hypotheses, but with their divisors as a way out
+    # too: the whole query's assertions imply these
+    assertions, zeros = _assertions(rest, g, dropped=foralls)
     s = _solver(False, False, timeout_s, _MODEL)
     _add(s, assertions)
     r = s.check()
@@ -348,7 +341,7 @@ def _without_foralls(hs, g, timeout_s: float, t0: float) -> Optional[SolverResul
     if r != z3.sat:
         return None
     m = s.model()
-    if any(z3.is_true(m.eval(z, model_completion=True)) for z in zeros):
+    if any(z3.is_true(m.eval(z, model_completion=True)) for _, z in zeros):
         return None          # a divisor's way out: the general solver says what it means
     pairs = []
     for name in sorted(set().union(*(t.consts for t in everything))):

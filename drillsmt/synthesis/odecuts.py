@@ -430,19 +430,25 @@ def _polynomial_integrals(field_, clock, ev) -> List[ir.Formula]:
 MAX_BARRIERS = 4
 
 
-def _barriers(field_, clock, ev, problem, domain) -> List[ir.Formula]:
-    """``B <= 0`` for the barrier certificates fitted by ``barrier``."""
-    from .barrier import certificates
+def _fitted(certificates, op: str, limit: int, field_, clock, ev, problem, domain):
+    """``B op 0`` for at most ``limit`` of the polynomials ``certificates``
+    fits (``barrier``'s or ``zeroset``'s)."""
     pre, post = problem
     out = []
     for b in certificates(field_, clock, pre, post, domain, lambda t: to_sympy(t, ev)):
         try:
-            out.append(ir.Cmp("<=", to_ir(b, clock), ZERO))
+            out.append(ir.Cmp(op, to_ir(b, clock), ZERO))
         except NotDifferentiable:
             continue
-        if len(out) >= MAX_BARRIERS:
+        if len(out) >= limit:
             break
     return out
+
+
+def _barriers(field_, clock, ev, problem, domain) -> List[ir.Formula]:
+    """``B <= 0`` for the barrier certificates fitted by ``barrier``."""
+    from .barrier import certificates
+    return _fitted(certificates, "<=", MAX_BARRIERS, field_, clock, ev, problem, domain)
 
 
 MAX_ZEROSET = 2
@@ -452,16 +458,7 @@ def _zeroset_cuts(field_, clock, ev, problem, domain) -> List[ir.Formula]:
     """``B < 0`` for the certificates fitted on their zero set (``zeroset``):
     strict, so that the barrier rule asks only ``B' < 0`` where ``B = 0``."""
     from .zeroset import certificates
-    pre, post = problem
-    out = []
-    for b in certificates(field_, clock, pre, post, domain, lambda t: to_sympy(t, ev)):
-        try:
-            out.append(ir.Cmp("<", to_ir(b, clock), ZERO))
-        except NotDifferentiable:
-            continue
-        if len(out) >= MAX_ZEROSET:
-            break
-    return out
+    return _fitted(certificates, "<", MAX_ZEROSET, field_, clock, ev, problem, domain)
 
 
 MAX_BLOCKS = 4
