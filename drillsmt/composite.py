@@ -46,7 +46,7 @@ from . import options as opts
 from .backends import z3backend
 from .errors import Unsupported
 from .frontend import ir, printer
-from .frontend.walk import conj, dl_free_vars, free_symbols, has_modality, nodes, substitute
+from .frontend.walk import conj, conjuncts, dl_free_vars, free_symbols, has_modality, nodes, substitute
 from .logic import evaluate, modal
 from .logic.obligations import Obligation
 from .logic.sequent import Sequent, TooMany, refutes, sequents
@@ -474,7 +474,15 @@ class _Composite:
                                              f"neither proved nor refuted", t0)
 
     def first_order(self, f: ir.Formula, t0: float) -> EntryResult:
-        st, model = self.valid((), f, "dL axioms, first order", "(top)")
+        # ``H1 -> H2 -> G`` is asked as hypotheses H1, H2 and goal G: the same
+        # validity question, but the back end's divisor rule (a divisor is
+        # non-zero where the hypotheses without division say so) sees
+        # ``b > 0`` of ``b > 0 -> x/b <= y`` as a hypothesis
+        hyps, goal = [], f
+        while isinstance(goal, ir.Imply):
+            hyps += conjuncts(goal.left)
+            goal = goal.right
+        st, model = self.valid(tuple(hyps), goal, "dL axioms, first order", "(top)")
         if st == "valid":
             return self.result(Verdict.PROVED, "proved: the modalities reduced by dL's "
                                                "equivalence axioms; the first-order rest valid", t0)

@@ -311,3 +311,20 @@ def test_composite_queries_go_through_the_runs_solver_pool():
                         None, lambda ob, s: asked.append(ob))
     status, _ = c.valid((), ir.TrueF(), "first order", "b")
     assert status == "unknown" and not asked and c.results[0].reason == "budget"
+
+
+@pytest.mark.parametrize("problem, expected", [
+    # the antecedent's y > 0 makes x/y defined: a hypothesis of the query
+    ("y > 0 -> ([x := y;]x/y = 1 <-> true)", Verdict.PROVED),
+    ("y > 0 -> (x = 1 -> ([x := x*y;]x/y = 1 <-> true))", Verdict.PROVED),
+    # y = 0 is allowed: x/y is not defined there, so never proved
+    ("y >= 0 -> ([x := y;]x/y = 1 <-> true)", "not proved"),
+    # the split keeps the question: a false goal stays false
+    ("y > 0 -> ([x := y;]x/y = 2 <-> true)", Verdict.REFUTED),
+])
+def test_first_order_rest_takes_the_antecedent_as_hypotheses(problem, expected):
+    v = verdict(problem)
+    if expected == "not proved":
+        assert v != Verdict.PROVED
+    else:
+        assert v == expected
