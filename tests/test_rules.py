@@ -333,3 +333,32 @@ def test_darboux_remainder_sign_and_equalities():
     # x' = x leaves x = 1: p = x - 1, p' = x = 1*p + 1, remainder 1 != 0
     assert check("Real x;", "x = 1 -> [{x' = x}]x = 1") in NOT_PROVED
     assert check("Real x;", "x = 0 -> [{x' = x}]x = 0") == "proved"
+
+
+def test_darboux_with_a_rational_cofactor():
+    # x' = -x/z: p' = (-1/z)*p, a cofactor continuous where the domain keeps z > 0
+    assert check("Real x; Real z;", "x > 0 & z > 0 -> [{x' = -x/z, z' = 1 & z > 0}]x > 0") \
+        == "proved"
+    assert check("Real x; Real z;", "x = 0 & z > 0 -> [{x' = x/z, z' = 1 & z > 0}]x = 0") \
+        == "proved"
+    # the remainder of dividing p' = (-x - z)/z by p = x is -1: x reaches 0
+    assert check("Real x; Real z;", "x > 0 & z > 0 -> [{x' = -x/z - 1, z' = 1 & z > 0}]x > 0") \
+        in NOT_PROVED
+    assert check("Real x; Real z;", "x = 0 & z > 0 -> [{x' = x/z + 1/z, z' = 1 & z > 0}]x = 0") \
+        in NOT_PROVED
+
+
+def test_darboux_cofactor_chosen_with_a_domain_equation():
+    # x + z = 0 along x' = (A*y + B*x)/z^2, z' = (A*x + B)/z: with y = x^2 of
+    # the domain, p' = (A*x + B)/z^2 * p (KeYmaera X's fractional Darboux equality)
+    defs = "Real A; Real B; Real y;"
+    ode = "x' = (A*y + B*x)/z^2, z' = (A*x + B)/z"
+    assert check("Real x; Real z;", f"x + z = 0 -> [{{{ode} & y = x^2 & z^2 > 0}}]x + z = 0",
+                 defs) == "proved"
+    # y = x^2 + 1 leaves the remainder A/z^2: x + z leaves 0 (A = 1, B = 0, x = -z = 1)
+    assert check("Real x; Real z;", f"x + z = 0 -> [{{{ode} & y = x^2 + 1 & z^2 > 0}}]x + z = 0",
+                 defs) in NOT_PROVED
+    # an equation under a disjunction is not a fact of the domain
+    assert check("Real x; Real z;",
+                 f"x + z = 0 -> [{{{ode} & (y = x^2 | y = x^2 + 1) & z^2 > 0}}]x + z = 0",
+                 defs) in NOT_PROVED

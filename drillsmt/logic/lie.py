@@ -19,7 +19,7 @@ simulator (``dynamics``), and import it only when called.
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import Dict
+from typing import Dict, Optional
 
 from ..frontend import ir
 from ..frontend.walk import conj, constant_value, nodes
@@ -248,17 +248,25 @@ def from_sympy(e) -> ir.Term:
     raise NotDifferentiable(f"cannot translate {e} back")
 
 
-def dbx_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset) -> ir.Formula:
+def dbx_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset,
+                  rewrite: Optional[Dict[str, ir.Term]] = None) -> ir.Formula:
     """The Darboux (dbx) condition: for ``p >= 0`` (or > 0), ``p' >= g*p``
-    throughout the domain keeps p >= 0, for any cofactor g that is a
-    polynomial in the evolving variables (then (p*exp(-int g))' >= 0); for
-    ``p = 0`` (or != 0), ``p' = g*p``. The cofactor is the quotient of
-    dividing p' by p (``poly.divide``, the algorithm of sympy.div) as
-    polynomials in the evolving variables, sorted by name; its choice
-    affects only completeness, the condition is checked by the solver like
-    any other. With g = 0 this is dI. Raises NotDifferentiable where no atom
-    gets a non-zero cofactor, so that dbx is only tried where it adds
-    something."""
+    throughout the domain keeps p >= 0, for any cofactor g continuous along
+    the flow (then (p*exp(-int g))' >= 0); for ``p = 0`` (or != 0),
+    ``p' = g*p``. p must be a polynomial in the evolving variables; p' may
+    be a rational function N/D of them, and then g = q/D with q the
+    quotient of dividing N by p (``poly.divide``, the algorithm of
+    sympy.div, as polynomials in the evolving variables sorted by name):
+    every divisor of g is required non-zero in the condition, which makes g
+    continuous wherever the condition holds. The cofactor's choice affects
+    only completeness, the condition is checked by the solver like any
+    other. ``rewrite`` (x -> e, from domain equations ``x = e``): where N
+    divided by p leaves a remainder, N with x replaced by e is divided
+    too, and its quotient taken when that leaves none (the fractional
+    Darboux equality ``x' = (A*y + B*x)/z^2, z' = (A*x + B)/z & y = x^2``).
+    The condition itself always reads the true p'. With g = 0 this is dI.
+    Raises NotDifferentiable where no atom gets a non-zero cofactor, so
+    that dbx is only tried where it adds something."""
     from ..frontend.walk import free_symbols
     useful = []
     syms = sorted(evolving)
@@ -276,9 +284,10 @@ def dbx_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset)
                 p, rel = ir.BinOp("-", g.left, g.right), "="
             sp = to_rat(p, evolving)
             dp = _lie(sp, rats)
-            if not syms or not (sp.is_polynomial_in(syms) and dp.is_polynomial_in(syms)):
-                raise NotDifferentiable("dbx needs polynomials in the evolving variables")
-            cofactor = divide(dp, sp, syms)[0] if not sp.is_zero() else Rat.const(0)
+            if not syms or not sp.is_polynomial_in(syms):
+                raise NotDifferentiable("dbx needs a polynomial in the evolving variables")
+            cofactor = _cofactor(dp, sp, syms, evolving, rewrite) if not sp.is_zero() \
+                else Rat.const(0)
             if not cofactor.is_zero():
                 useful.append(g)
             rest = to_ir(dp - cofactor * sp)
@@ -300,6 +309,31 @@ def dbx_condition(f: ir.Formula, field: Dict[str, ir.Term], evolving: frozenset)
     if not useful:
         raise NotDifferentiable("no Darboux cofactor: dbx is dI here")
     return out
+
+
+def _cofactor(dp: Rat, sp: Rat, syms: list, evolving: frozenset,
+              rewrite: Optional[Dict[str, ir.Term]]) -> Rat:
+    """The cofactor dbx tries for p (``sp``) with Lie derivative ``dp``
+    (``dbx_condition``): the quotient of dp's numerator by p, over dp's
+    denominator."""
+    if dp.is_polynomial_in(syms):
+        num, den = dp, Rat.const(1)
+    else:   # the factors of the denominator with an evolving variable: D
+        xs = set(syms)
+        num = Rat(dp.num, tuple(fe for fe in dp.den if not fe[0].symbols() & xs))
+        den = Rat(Poly.const(1), tuple(fe for fe in dp.den if fe[0].symbols() & xs))
+    q, r = divide(num, sp, syms)
+    if not r.is_zero() and rewrite:
+        from ..frontend.walk import substitute
+        try:
+            alt = to_rat(substitute(to_ir(num), rewrite), evolving)
+        except NotDifferentiable:
+            alt = None
+        if alt is not None and alt.is_polynomial_in(syms):
+            q2, r2 = divide(alt, sp, syms)
+            if r2.is_zero():
+                q = q2
+    return q * den
 
 
 _DIVISORS: Dict[int, tuple] = {}     # id -> (node, its divisors): node kept, so the id stays valid

@@ -536,7 +536,7 @@ class ObligationGenerator:
             except NotDifferentiable as e:
                 cond = f"dI not applicable: {e}"
             try:
-                darboux = dbx_condition(f, field, frozenset(field))
+                darboux = dbx_condition(f, field, frozenset(field), _equations(a.domain))
             except NotDifferentiable:
                 darboux = None
             try:
@@ -841,3 +841,21 @@ def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
 def generate(model: Model) -> list:
     """All goals (obligations and alternatives) of a model, in order."""
     return ObligationGenerator(model).generate()
+
+
+def _equations(domain) -> Dict[str, ir.Term]:
+    """The domain's conjuncts ``x = e`` (x not in e) as x -> e: dbx may pick
+    its cofactor with them (``dbx_condition``; the condition it checks is
+    not rewritten)."""
+    out: Dict[str, ir.Term] = {}
+    if domain is None:
+        return out
+    for c in conjuncts(domain):
+        if isinstance(c, ir.Cmp) and c.op == "=":
+            for x, e in ((c.left, c.right), (c.right, c.left)):
+                if isinstance(x, ir.Var) and x.name not in out \
+                        and x.name not in free_symbols(e):
+                    out[x.name] = e
+                    break
+    return out
+
