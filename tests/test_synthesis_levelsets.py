@@ -148,3 +148,16 @@ def test_loop_proposals_are_deterministic():
     assert [r.verdict for r in runs] == [Verdict.PROVED] * 2
     assert runs[0].notes == runs[1].notes
 
+
+
+def test_every_return_of_level_cuts_says_whether_it_is_an_integral():
+    # a point start whose domain reads the clock: the sampling step cannot
+    # compile the domain and returns early; that return once left out the
+    # flag, and the ODE lost every proposal (odecuts.propose raised)
+    v, a = (sympy.Symbol(n, real=True) for n in ("v", "a"))
+    field = {"v": a - 1, "a": a ** 2 / 10, "t": ONE}
+    pre = [parse_formula("v = -5"), parse_formula("a = 1"), parse_formula("t = 0")]
+    out = levelsets.level_cuts(field, "t", pre, parse_formula("v^2 <= 25"),
+                               parse_formula("t <= 0.1"),
+                               lambda t: to_sympy(t, frozenset({"v", "a", "t"})))
+    assert out and all(len(c) == 4 for c in out), out

@@ -268,7 +268,7 @@ def level_cuts(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Form
         bad_p = compile_formula(ir.Not(post), gens, to_sympy)
         dom_p = compile_formula(domain if domain is not None else ir.TrueF(), gens, to_sympy)
     except Exception:
-        return out
+        return _flagged(out, integrals)
     rng = np.random.default_rng(SEED)
     scale = value_scale(pre + [post], to_sympy)
     box = rng.uniform(-scale, scale, size=(SAMPLES, len(gens)))
@@ -278,9 +278,9 @@ def level_cuts(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Form
             init = box[init_p(cols) & dom_p(cols)]
             bad = box[bad_p(cols) & dom_p(cols)]
         except Exception:
-            return out
+            return _flagged(out, integrals)
         if point is None and len(init) < 3:
-            return out
+            return _flagged(out, integrals)
     with np.errstate(all="ignore"):
         for f in funcs:
             fn = sympy.lambdify(gens, f, "numpy")
@@ -317,5 +317,12 @@ def level_cuts(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Form
                 for c in cs:
                     if c is not None and (f, op, c) not in out:
                         out.append((f, op, c))
+    return _flagged(out, integrals)
+
+
+def _flagged(out, integrals) -> list:
+    """(F, op, c) -> (F, op, c, F a first integral?), the integrals first
+    (every return of ``level_cuts``: one that left out the flag lost the
+    ODE's every proposal)."""
     return [c + (True,) for c in out if c[0] in integrals] + \
         [c + (False,) for c in out if c[0] not in integrals]
