@@ -31,7 +31,8 @@ which grows with the obligations left unproved as written; the time cap
 per entry only guards against pathological cases. Candidates come from
 ``odecuts`` (time, first integrals, ``darboux`` polynomials, invariant
 lines and level sets of integrals and Lyapunov-like shapes (``levelsets``),
-bounds, ``barrier`` certificates, event surfaces, targets), filtered by simulated
+bounds, interval boxes over a bounded time horizon (``horizon``), ``barrier``
+certificates, event surfaces, targets), filtered by simulated
 runs (``sampling``) where the Problem is ``pre -> [ode] post``. Candidate order
 is fixed (the program's order, then sorted names), so two runs propose the
 same chains.

@@ -37,6 +37,7 @@ import sympy
 from ..frontend import ir, printer
 from ..frontend.walk import conjuncts, free_symbols, map_formula_terms, map_term
 from ..logic.lie import NotDifferentiable, from_sympy, to_sympy
+from . import horizon
 
 OLD = "old#"        # the rules' placeholder prefix for old(x) (never a .kyx name)
 TAU = sympy.Symbol("tau#", real=True)
@@ -218,6 +219,10 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
     tiers[0] += tag(_line_cuts(field_, clock, ev), "invariant lines")
     tiers[1] += tag(_bounds(field_, clock, ev, signs, static_lo, static_hi),
                     "bound cuts in time")
+    if ctx.barrier is not None and clock in xs:
+        # the clock's horizon and the precondition's intervals: one box cut
+        tiers[1] += tag(horizon.cuts(ode, clock, ctx.barrier[0]),
+                        "interval boxes over the time horizon")
     if ctx.barrier is not None:
         # a product of independent systems (no equation reads another
         # block's variables): each block with the precondition's and
