@@ -42,6 +42,37 @@ def same(a, b) -> bool:
 
 
 # ------------------------------------------------------------ reference
+_FUNCTIONS = {"exp": sympy.exp, "sin": sympy.sin, "cos": sympy.cos}
+
+
+def with_functions(t: ir.Term):
+    """``t`` in sympy with kyx.math's exp, sin and cos as sympy's own
+    functions (to_sympy makes them opaque symbols), other applications as
+    undefined sympy functions."""
+    if isinstance(t, ir.Number):
+        return sympy.Rational(t.value.numerator, t.value.denominator)
+    if isinstance(t, ir.Var):
+        return S(t.name)
+    if isinstance(t, ir.Neg):
+        return -with_functions(t.arg)
+    if isinstance(t, ir.FuncApp):
+        args = [with_functions(a) for a in t.args]
+        fn = _FUNCTIONS.get(t.name) if len(args) == 1 else None
+        return fn(*args) if fn else sympy.Function(t.name, real=True)(*args) if args \
+            else S(t.name)
+    a, b = with_functions(t.left), with_functions(t.right)
+    if t.op == "/":
+        return a / b
+    return ir.RING[t.op](a, b) if t.op in ir.RING else a ** b
+
+
+def chain_reference(t: ir.Term, field) -> object:
+    """The Lie derivative by sympy's own chain rule (exp, sin, cos)."""
+    e = with_functions(t)
+    return sum((sympy.diff(e, S(x)) * with_functions(f) for x, f in field.items()),
+               sympy.Integer(0))
+
+
 def lie_reference(t: ir.Term, field) -> object:
     """The Lie derivative as drillsmt computed it before logic.poly: sympy."""
     ev = frozenset(field)
@@ -174,6 +205,22 @@ def test_cofactors_with_parameter_divisions_are_sympys(p, fx):
     assert same(to_sympy(to_ir(q)), ref)
 
 
+@pytest.mark.parametrize("term", ["exp(x*y)", "sin(x)^2*cos(y)", "exp(sin(x)) + x/cos(y)",
+                                  "exp(-x - 3*y)*x*y^3", "cos(2*x)*f(c)"])
+def test_exp_sin_cos_follow_the_chain_rule(term):
+    from drillsmt.frontend.parser import parse_term
+    field = {"x": parse_term("3*x - x*y"), "y": parse_term("x*y - y^2 + 1")}
+    mine = lie_derivative(parse_term(term), field)
+    assert sympy.simplify(with_functions(mine) - chain_reference(parse_term(term), field)) == 0
+
+
+def test_other_functions_of_evolving_variables_are_refused():
+    from drillsmt.frontend.parser import parse_term
+    for term in ("tan(x)", "f(x)", "exp(x, y)"):
+        with pytest.raises(NotDifferentiable):
+            lie_derivative(parse_term(term), {"x": parse_term("1"), "y": parse_term("x")})
+
+
 def test_division_by_zero_is_refused():
     with pytest.raises(NotDifferentiable):
         to_rat(ir.BinOp("/", V("x"), ir.BinOp("-", V("a"), V("a"))))
@@ -277,6 +324,13 @@ def test_every_derivative_of_the_models_and_corpus_equals_sympys(archive_pairs):
                         ref = lie_reference(side, field)
                         from_sympy(sympy.together(ref))
                         raise NotDifferentiable("sympy raised too")
+                    continue
+                if any(isinstance(n, ir.FuncApp) and n.name in _FUNCTIONS
+                       for n in nodes(side) if not isinstance(n, ir.Formula)):
+                    # exp, sin, cos: against sympy's chain rule
+                    assert sympy.simplify(with_functions(mine) -
+                                          chain_reference(side, field)) == 0, (c, field)
+                    checked += 1
                     continue
                 assert same(to_sympy(mine), lie_reference(side, field)), (c, field)
                 assert zero_set_covered(mine, [side] + list(field.values()))

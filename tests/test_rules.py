@@ -335,6 +335,29 @@ def test_darboux_remainder_sign_and_equalities():
     assert check("Real x;", "x = 0 -> [{x' = x}]x = 0") == "proved"
 
 
+def test_exp_sin_cos_are_differentiated_by_the_chain_rule():
+    defs = "import kyx.math.{exp,sin,cos};"
+    # (exp(x)*z)' = exp(x)*z - exp(x)*z = 0: a conserved quantity
+    assert check("Real x; Real z; Real y;", "y = exp(x)*z -> [{x' = 1, z' = -z}]exp(x)*z = y",
+                 defs) == "proved"
+    # with z' = z it doubles its rate: not conserved (exp taken as a constant
+    # would prove this)
+    assert check("Real x; Real z; Real y;", "y = exp(x)*z -> [{x' = 1, z' = z}]exp(x)*z = y",
+                 defs) in NOT_PROVED
+    assert check("Real x; Real y;", "y = exp(x) -> [{x' = 1}]exp(x) = y", defs) in NOT_PROVED
+    # sin' = cos, cos' = -sin: sin^2 + cos^2 is conserved (a wrong sign is not)
+    # (annotated: x' = 1 has a solution, and the solve rule would be tried instead)
+    assert check("Real x; Real y;", "y = sin(x)^2 + cos(x)^2 -> "
+                 "[{x' = 1}@invariant(sin(x)^2 + cos(x)^2 = y)]sin(x)^2 + cos(x)^2 = y",
+                 defs) == "proved"
+    assert check("Real x; Real y;", "y = sin(x)^2 - cos(x)^2 -> "
+                 "[{x' = 1}@invariant(sin(x)^2 - cos(x)^2 = y)]sin(x)^2 - cos(x)^2 = y",
+                 defs) in NOT_PROVED
+    # exp(u) > 0 and u' = 1: exp(x) grows (dI: exp(x)*1 >= 0 from exp's fact)
+    assert check("Real x; Real y;", "y = exp(x) -> [{x' = 1}@invariant(exp(x) >= y)]exp(x) >= y",
+                 defs) == "proved"
+
+
 def test_darboux_with_a_rational_cofactor():
     # x' = -x/z: p' = (-1/z)*p, a cofactor continuous where the domain keeps z > 0
     assert check("Real x; Real z;", "x > 0 & z > 0 -> [{x' = -x/z, z' = 1 & z > 0}]x > 0") \

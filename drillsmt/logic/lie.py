@@ -4,8 +4,9 @@ Terms become exact rational functions (``logic.poly``: Fractions, no
 floats), are differentiated there, and come back as IR. This module is part
 of the trusted core: a wrong derivative is a wrong proof. It refuses
 (``NotDifferentiable``) rather than guess: uninterpreted functions of
-evolving variables, non-integer powers, non-polynomial built-ins and
-divisions by zero are refused.
+evolving variables, non-integer powers, built-ins other than exp, sin and
+cos (differentiated by the chain rule, ``_CHAIN``) and divisions by zero
+are refused.
 
 Cancelling a common factor (x*c/c to x) is an identity only where the
 factor is non-zero: the callers keep the divisors of the formula as side
@@ -68,9 +69,25 @@ def to_rat(t: ir.Term, evolving: frozenset = frozenset()) -> Rat:
     if isinstance(t, ir.FuncApp):
         from ..frontend.walk import term_symbols
         if any(term_symbols(a) & evolving for a in t.args):
+            if t.name in _CHAIN and len(t.args) == 1:
+                # kyx.math's exp, sin, cos of an evolving term: a symbol
+                # whose derivative the chain rule gives (``_lie``)
+                return Rat.var("fn#" + _key(t))
             raise NotDifferentiable(f"function '{t.name}' of an evolving variable")
         return Rat.var("app#" + _key(t))
     raise NotDifferentiable(f"cannot differentiate {type(t).__name__}")
+
+
+# kyx.math's functions with a known derivative, (f(u))' = D(u) * u': the
+# elaborator refuses an archive that redefines them (``elaborate.
+# _FIXED_BUILTINS``), so these names are the real functions. Their symbols
+# stay uninterpreted in the solver (with true facts such as exp(u) > 0):
+# what the solver shows for every function it shows for the real one.
+_CHAIN = {
+    "exp": lambda u: ir.FuncApp("exp", (u,)),
+    "sin": lambda u: ir.FuncApp("cos", (u,)),
+    "cos": lambda u: ir.Neg(ir.FuncApp("sin", (u,))),
+}
 
 
 def _show(t) -> str:
@@ -93,6 +110,8 @@ def _key(t: ir.FuncApp) -> str:
 def _symbol_ir(name: str) -> ir.Term:
     if name.startswith("app#"):
         return _APPS[name[len("app#"):]]
+    if name.startswith("fn#"):
+        return _APPS[name[len("fn#"):]]
     return ir.Var(name)
 
 
@@ -161,6 +180,14 @@ def _lie(e: Rat, field: _Field) -> Rat:
         dx = e.diff(x)
         if not dx.is_zero():
             total = total + dx * field[x]
+    # f(u) of an evolving u (exp, sin, cos): d/dt f(u) = f'(u) * u'
+    for s in sorted(n for n in e.symbols() if n.startswith("fn#")):
+        ds = e.diff(s)
+        if not ds.is_zero():
+            app = _APPS[s[len("fn#"):]]
+            u = app.args[0]
+            total = total + ds * to_rat(_CHAIN[app.name](u), field.ev) * \
+                _lie(to_rat(u, field.ev), field)
     return total
 
 
