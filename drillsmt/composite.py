@@ -395,7 +395,10 @@ class _Composite:
                     cands.append(n)
         for y in sorted(free_symbols(ctx) | (free_symbols(f.body) - {x})):
             cands.append(ir.Var(y))
-        for c in cands[:MAX_INSTANCES]:
+        # after those: the equilibria of the body's flows (the rest point of
+        # x' = r + x^2 for "some f: x = f stays so")
+        cands = cands[:MAX_INSTANCES] + [e for e in _equilibria(f.body) if e not in cands]
+        for c in cands:
             inst = _instance(x, c, f.body)
             if self.nested(ir.Imply(ctx, inst)).verdict == Verdict.PROVED:
                 self.notes.append(f"\\exists {x}: proved by the instance {x} = "
@@ -584,6 +587,51 @@ def _run_exact(a, state):
     except (evaluate.NotExact, KeyError, ZeroDivisionError):
         return None
     return env
+
+
+MAX_EQUILIBRIA = 4       # rest points tried as instances of an \exists
+
+
+def _equilibria(f: ir.Formula) -> List[ir.Term]:
+    """The zeros c of a right-hand side ``x' = p(x)`` of a flow in ``f``, p
+    of degree 1 or 2 in x alone (its coefficients free of the flow's
+    variables), as terms of the constants: -b/a, and (-b -+ (b^2 -
+    4*a*c)^(1/2))/(2*a). Only proposals: an instance is proved or not by
+    the rules, a root's radicand and a divisor are side conditions there."""
+    from .logic.lie import NotDifferentiable, to_ir, to_rat
+    from .logic.poly import Rat
+    out: List[ir.Term] = []
+    for n in nodes(f):
+        if not isinstance(n, ir.ODE):
+            continue
+        ev = frozenset(x for x, _ in n.eqs)
+        for x, rhs in n.eqs:
+            try:
+                p = to_rat(rhs, ev)
+            except NotDifferentiable:
+                continue
+            if not p.is_polynomial_in(ev) or (p.symbols() & ev) - {x} or p.degree(x) not in (1, 2):
+                continue
+            k = p.degree(x)
+            cs = [p.coeff(x, i) for i in range(k + 1)]
+            if k == 1:
+                roots = [-cs[0] / cs[1]]
+            else:
+                c0, b, a = cs
+                disc = to_ir(b * b - Rat.const(4) * a * c0)
+                half = [to_ir(-b / (Rat.const(2) * a)), to_ir(Rat.const(1) / (Rat.const(2) * a))]
+                root = ir.BinOp("^", disc, ir.Number(Fraction(1, 2)))
+                spread = root if half[1] == ir.Number(Fraction(1)) else \
+                    ir.BinOp("*", half[1], root)
+                if half[0] == ir.Number(Fraction(0)):
+                    roots = [ir.Neg(spread), spread]
+                else:
+                    roots = [ir.BinOp(op, half[0], spread) for op in "-+"]
+            roots = [to_ir(r) if isinstance(r, Rat) else r for r in roots]
+            for r in roots:
+                if r not in out:
+                    out.append(r)
+    return out[:MAX_EQUILIBRIA]
 
 
 def _instance(x: str, c: ir.Term, body: ir.Formula) -> ir.Formula:
