@@ -385,3 +385,19 @@ def test_darboux_cofactor_chosen_with_a_domain_equation():
     assert check("Real x; Real z;",
                  f"x + z = 0 -> [{{{ode} & (y = x^2 | y = x^2 + 1) & z^2 > 0}}]x + z = 0",
                  defs) in NOT_PROVED
+
+
+def test_a_differential_symbol_in_a_cut_reads_its_right_hand_side():
+    # along x' = -1, the cut's x' is -1 (KeYmaera X's DE axiom), at the start too
+    assert check("Real x;", "x = 0 -> [{x' = -1}@invariant(x' = -1 -> x <= old(x))]x <= 0") \
+        == "proved"
+    # the same cut's conclusion the other way is false: x falls
+    assert check("Real x;", "x = 0 -> [{x' = -1}@invariant(x' = -1 -> x >= old(x))]x >= 0") \
+        in NOT_PROVED
+    # x' = 1 never holds along x' = -1: the cut is true and says nothing
+    assert check("Real x;", "x = 0 -> [{x' = -1}@invariant(x' = 1 -> x >= old(x))]x >= 0") \
+        in NOT_PROVED
+    # STTT Example 10's shape: the case of a constant rate chosen by the controller
+    assert check("Real x; Real v; Real a; Real c;",
+                 "v >= 0 & a >= 0 & c = 0 -> [{x' = v, v' = a, c' = 1}"
+                 "@invariant(c >= 0, (v' = a -> v = old(v) + a*c))]v >= 0") == "proved"

@@ -442,7 +442,7 @@ class ObligationGenerator:
         for i, c in enumerate(a.invariants, 1):
             hit = self._placeheld.get(id(c))
             if hit is None:
-                hit = self._placeheld[id(c)] = (c, _placeholders(c))
+                hit = self._placeheld[id(c)] = (c, _placeholders(_primes_along(c, a)))
             c0 = hit[1]
             label = f"ode: cut {i} ({_clip(printer.formula(c), 28)})"
             new = self.di(st.at(label), a, c0, at_start, along, dom_f, tuple(cuts))
@@ -734,6 +734,24 @@ _DURATION = "dur#"     # '#' cannot occur in .kyx names: no clash with user symb
 
 def _old_name(x: str) -> str:
     return f"old#{x}"
+
+
+def _primes_along(f: ir.Formula, a: ir.ODE) -> ir.Formula:
+    """A cut of ``a`` with each ``x'`` of an evolving x read as its
+    right-hand side: along the flow (from its start on) x' = f(x), which
+    is KeYmaera X's DE axiom ``[x'=f&Q]P <-> [x'=f&Q][x':=f]P``; so the cut
+    means the same where it is proved (init, dI) and where it is used.
+    Other differential symbols stay (the rules refuse them)."""
+    from ..frontend.walk import map_formula_terms, map_term
+    field = {x: rhs for x, rhs in a.eqs}
+    if not any(isinstance(n, ir.Differential) for n in nodes(f)):
+        return f
+
+    def leaf(t):
+        if isinstance(t, ir.Differential) and isinstance(t.arg, ir.Var) and t.arg.name in field:
+            return field[t.arg.name]
+        return None
+    return map_formula_terms(f, lambda t: map_term(t, leaf))
 
 
 def _placeholders(f: ir.Formula) -> ir.Formula:
