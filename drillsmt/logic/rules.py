@@ -635,6 +635,8 @@ def exp_solution(field: Dict[str, ir.Term]):
             e = to_rat(rhs, xs)
         except NotDifferentiable:
             return None
+        if _reads_chain(e):
+            return None
         a = None
         if not e.den and e.num.degree(x) == 1:
             lin = {m: c for m, c in e.num.terms.items() if dict(m).get(x, 0) == 1}
@@ -819,6 +821,14 @@ def _integral(e: Rat, t: str) -> Rat:
     return Rat(Poly(out)) * Rat(Poly.const(1), e.den)
 
 
+def _reads_chain(e: Rat) -> bool:
+    """Does ``e`` read exp, sin or cos of an evolving term (a "fn#k"
+    symbol of ``lie.to_rat``)? Such a symbol changes along the flow although
+    no evolving variable is among its symbols: the closed forms here would
+    take it for a constant (y' = exp(x), x' = 1 is not y = y0 + exp(x0)*t)."""
+    return any(s.startswith("fn#") for s in e.symbols())
+
+
 def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
                      evolving: Dict[str, str]):
     """Closed form of a triangular ODE with polynomial solutions, or None.
@@ -841,6 +851,8 @@ def solve_polynomial(field: Dict[str, ir.Term], initial: Dict[str, ir.Term],
                 e = to_rat(rhs, frozenset(names))
                 x0 = to_rat(initial[names[n]])
             except NotDifferentiable:       # e.g. a right-hand side 1/0
+                return None
+            if _reads_chain(e):
                 return None
             try:
                 e = substitute_rat(e, {d: solved[d] for d in deps})
