@@ -358,6 +358,23 @@ def test_exp_sin_cos_are_differentiated_by_the_chain_rule():
                  defs) == "proved"
 
 
+def test_closed_forms_do_not_take_exp_sin_cos_of_the_state_for_constants():
+    # y' = cos(x), x' = 1 from 0: y = sin(t), not y0 + cos(x0)*t (which makes
+    # y = x*cos(0) "hold"; false at t = 1: sin(1) < 1)
+    defs = "import kyx.math.{exp,sin,cos};"
+    assert check("Real x; Real y;", "x = 0 & y = 0 -> [{x' = 1, y' = cos(x)}]y = x*cos(0)",
+                 defs) in NOT_PROVED
+    # the same through the dL axioms of a modality under <->
+    assert check("Real x; Real y;",
+                 "x = 0 & y = 0 -> ([{x' = 1, y' = cos(x)}]y = x*cos(0) <-> true)",
+                 defs) in NOT_PROVED
+    # x' = x + exp(y), y' = 1 from 0: x = t*e^t, not the linear solution with
+    # exp(y0) for a constant input, (x0 + exp(0))*e^t - exp(0)
+    assert check("Real x; Real y;",
+                 "x = 0 & y = 0 -> [{x' = x + exp(y), y' = 1}]x = exp(0)*(exp(y) - 1)",
+                 defs) in NOT_PROVED
+
+
 def test_darboux_with_a_rational_cofactor():
     # x' = -x/z: p' = (-1/z)*p, a cofactor continuous where the domain keeps z > 0
     assert check("Real x; Real z;", "x > 0 & z > 0 -> [{x' = -x/z, z' = 1 & z > 0}]x > 0") \
