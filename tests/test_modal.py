@@ -343,3 +343,25 @@ def test_an_exists_over_a_flow_tries_its_equilibria(problem, expected):
         assert v != Verdict.PROVED
     else:
         assert v == expected
+
+
+@pytest.mark.parametrize("problem", [
+    # false where the divisor is defined: x = -1, y = 1 (the disjunction,
+    # the implication and the quantified division justify no divisor)
+    "(x > 0 | y > 0) -> ([z := 1/x;]z > 0 <-> true)",
+    "(x > 0 -> y > 0) -> ([z := y/x;]z > 0 <-> true)",
+    # x = 0: the hypothesis divides by its bound z only, x/z >= 0 holds for x = 0
+    "(\\forall z (z > 0 -> x/z >= 0)) -> ([y := x;]y > 0 <-> true)",
+])
+def test_first_order_rest_justifies_divisors_only_by_plain_hypotheses(problem):
+    assert verdict(problem, ("x", "y", "z")) != Verdict.PROVED
+
+
+@pytest.mark.parametrize("problem", [
+    # a = 0: no f with f*a = 1 (the rest point 1/a of x' = a*x - 1 is undefined)
+    "\\exists f (f*a = 1 & [{x' = a*x - 1 & x = f}]x = f)",
+    # r = 1: no real f with f^2 + r = 0 (the rest point -(-r)^(1/2) is not real)
+    "\\exists f (f^2 + r = 0 & [{x' = r + x^2}]true)",
+])
+def test_an_undefined_equilibrium_proves_nothing(problem):
+    assert verdict(problem, ("x", "r", "a")) != Verdict.PROVED
