@@ -418,3 +418,15 @@ def test_a_differential_symbol_in_a_cut_reads_its_right_hand_side():
     assert check("Real x; Real v; Real a; Real c;",
                  "v >= 0 & a >= 0 & c = 0 -> [{x' = v, v' = a, c' = 1}"
                  "@invariant(c >= 0, (v' = a -> v = old(v) + a*c))]v >= 0") == "proved"
+
+
+def test_a_cut_reads_only_the_flows_own_differential_symbols():
+    # false (x = -1 at t = 1): y' is no symbol of the flow, so the cut is
+    # not x >= 0 by any reading of y', and (x - y)' is no plain x'
+    assert check("Real x; Real y;",
+                 "x = 0 & y' = 1 -> [{x' = -1}@invariant(y' = 1 -> x >= 0)]x >= 0") in NOT_PROVED
+    assert check("Real x; Real y;",
+                 "x = 0 & y = 0 -> [{x' = -1, y' = -1}@invariant((x - y)' = 0 -> x >= 0)]x >= 0") \
+        in NOT_PROVED
+    # x' = -1 read at the start too: the cut x' < 0 holds from the first instant
+    assert check("Real x;", "x = 1 -> [{x' = -x - 1}@invariant(x' < 0)]x > 0") in NOT_PROVED
