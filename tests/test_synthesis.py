@@ -161,6 +161,21 @@ def test_polynomial_first_integral():
     assert any("x^2 + y^2 = old(x)^2 + old(y)^2" in n for n in r.notes), r.notes
 
 
+def test_linear_first_integral_of_nine_variables():
+    # x1 + x2 is conserved in a system of nine variables (the corpus'
+    # ZYLZCL Example C10 has nine); !(x1 >= 1.8 & x2 >= 1.8) is no dI
+    ode = ("x1' = x3*x4 - x2*x6, x2' = x2*x6 - x3*x4, x3' = x5, x4' = x6, x5' = x7, "
+           "x6' = x8, x7' = x9, x8' = -x1, x9' = -x2")
+    pre = "0.99 <= x1 & x1 <= 1.01 & 0.99 <= x2 & x2 <= 1.01"
+    decl = "Real x1, x2, x3, x4, x5, x6, x7, x8, x9;"
+    r = _one(problem(decl, f"{pre} -> [{{{ode}}}]!(x1 >= 1.8 & x2 >= 1.8)"))
+    assert r.verdict == Verdict.PROVED, r.message
+    assert any("x1 + x2 = old(x1) + old(x2)" in n for n in r.notes), r.notes
+    # x1 + x2 can reach 3.6 from 1.8 + 1.8: the same shape false
+    r = _one(problem(decl, f"x1 = 1.8 & x2 = 1.8 -> [{{{ode}}}]!(x1 >= 1.8 & x2 >= 1.8)"))
+    assert r.verdict != Verdict.PROVED
+
+
 FALSE_FORMULAS = [
     # x grows: no cut can keep it at 0
     ("Real x;", "x = 0 -> [{x' = 1}]x <= 0"),

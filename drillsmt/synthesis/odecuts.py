@@ -317,11 +317,14 @@ def _static_bounds(dom, ev):
     return lo, hi
 
 
+MAX_LINEAR = 16         # evolving variables of a linear first integral's template
+
+
 def _first_integrals(field_, clock, ev) -> List[ir.Formula]:
     """Linear combinations of the evolving variables (the clock aside)
     whose derivative is free of them."""
     xs = sorted(x for x in field_ if x != clock)
-    if not xs or len(xs) > 8:
+    if not xs or len(xs) > MAX_LINEAR:
         return []
     syms = [sympy.Symbol(x, real=True) for x in xs]
     evs = [sympy.Symbol(x, real=True) for x in sorted(ev)]
