@@ -36,6 +36,19 @@ def test_divisors_are_side_conditions():
     assert valid(["x > 0"], "x/x = 1") == "valid"
 
 
+def test_a_hypothesis_with_an_unjustified_divisor_is_left_out_not_fatal():
+    # y/g = 1 says nothing where g = 0; the goal follows without it
+    assert valid(["y/g = 1"], "x^2 >= 0") == "valid"
+    assert valid(["y/g = 1", "x > 1"], "x > 0") == "valid"
+    # ... but it is never used where g may be 0: y/g = 1 -> y != 0 needs g != 0
+    assert valid(["y/g = 1"], "y != 0") == "invalid"
+    assert valid(["g != 0", "y/g = 1"], "y != 0") == "valid"
+    # a false goal stays false, and the goal's own divisor stays required
+    assert valid(["y/g = 1"], "x > 0") == "invalid"
+    r = z3backend.check_valid([parse_formula("y/g = 1")], parse_formula("x/g = x/g"))
+    assert r.status == "invalid" and "divisor g" in r.reason
+
+
 def test_divisor_under_a_quantifier_ranges_over_all_values():
     # a free y > 0 must not make the bound y's division safe
     assert valid(["y > 0"], "\\forall y (y*(1/y) = 1 | true)") == "invalid"
@@ -129,10 +142,12 @@ def test_a_model_that_satisfies_the_universal_hypothesis_is_a_countermodel():
 
 
 def test_a_divisor_in_a_universal_hypothesis_must_still_be_non_zero():
-    # y may be 0: the hypothesis divides by it, so the query is not valid
-    # (a missing side condition), though the goal itself holds
-    r = _check(["\\forall s (0 <= s & s <= 1 -> s/y >= 0)"], "y^2 >= 0")
+    # y may be 0: the hypothesis divides by it, so it says nothing there,
+    # and y > 0 (which it implies where y != 0) is not valid
+    r = _check(["\\forall s (0 <= s & s <= 1 -> s/y >= 0)"], "y > 0")
     assert r.status == "invalid" and "divisor y" in r.reason
+    # a goal that holds without the hypothesis is valid with it
+    assert _check(["\\forall s (0 <= s & s <= 1 -> s/y >= 0)"], "y^2 >= 0").status == "valid"
     r = _check(["y > 0", "\\forall s (0 <= s & s <= 1 -> s/y >= 0)"], "y^2 > 0")
     assert r.status == "valid"
 

@@ -297,6 +297,17 @@ def solve(q: Query, timeout_s: float) -> SolverResult:
     zero = [shown for shown, eq in zeros if z3.is_true(m.eval(eq, model_completion=True))]
     seconds = time.perf_counter() - t0
     if zero:
+        # A hypothesis whose divisor may be zero says nothing where it is:
+        # the query without those hypotheses (fewer hypotheses: a proof
+        # there is a proof here) may still be valid. A zero divisor of the
+        # goal is the goal's own missing side condition.
+        kept = [h for h in hs if not any(shown in zero for shown, _ in h.divisors)]
+        remaining = timeout_s - seconds
+        if len(kept) < len(hs) and not any(shown in zero for shown, _ in g.divisors) \
+                and remaining > 0:
+            r = solve(Query(tuple(kept), g), remaining)
+            if r.status == Status.VALID:
+                return _result(Status.VALID, time.perf_counter() - t0)
         # The countermodel divides by zero: a missing side condition, not a
         # counterexample to the goal.
         return _result(Status.INVALID, seconds, f"divisor {', '.join(zero)} is not proved non-zero",
