@@ -165,3 +165,29 @@ def test_the_filter_drops_only_what_a_simulated_run_breaks():
     ok = sampling.keep(cands, field, "g", True, [parse_formula("x^2 + y^2 <= c")], None,
                        lambda t: to_sympy(t, ev))
     assert ok == [True] * 5
+
+
+S_, R_ = sympy.Symbol("s", real=True), sympy.Symbol("r", real=True)
+
+
+def test_a_constant_cofactor_from_the_diagonal_over_symbolic_coefficients():
+    # the Lorenz system with b = 2*s: (x^2 - 2*s*z)' = -2*s*(x^2 - 2*s*z)
+    field = {"x": S_ * (Y - X), "y": R_ * X - Y - X * Z, "z": -2 * S_ * Z + X * Y}
+    ps = darboux.darboux(field, "t", [])
+    assert sympy.expand(X ** 2 - 2 * S_ * Z) in ps, ps
+    for p in ps:                      # every proposal is Darboux, without divisions
+        lie = sympy.expand(sum(sympy.diff(p, v) * field[str(v)] for v in (X, Y, Z)))
+        assert sympy.div(lie, p, X, Y, Z)[1] == 0 and sympy.fraction(sympy.together(p))[1] == 1
+
+
+def test_the_preconditions_equations_between_constants_reach_the_proposers():
+    # b = 2*s only in the precondition: the Darboux polynomial exists under it
+    decl = "Real x; Real y; Real z;"
+    defs = "Real b; Real r; Real s;"
+    ode = "{x' = s*(y - x), y' = r*x - y - x*z, z' = -b*z + x*y}"
+    r = _one(problem(decl, f"b = 2*s & x^2 - 2*s*z >= 1 -> [{ode}]x^2 >= 2*s*z", defs))
+    assert r.verdict == Verdict.PROVED, r.message
+    # without the equation it is not Darboux (and the Problem is false: b = 0,
+    # s = 1, r = 10 from x = 1, y = 0, z = 0 takes x^2 - 2*z down to -26)
+    r = _one(problem(decl, f"x^2 - 2*s*z >= 1 -> [{ode}]x^2 >= 2*s*z", defs))
+    assert r.verdict != Verdict.PROVED

@@ -44,7 +44,7 @@ from dataclasses import replace
 from typing import Dict, List, Optional, Tuple
 
 from ..frontend import ir, printer
-from ..frontend.walk import conj, conjuncts, free_symbols, nodes
+from ..frontend.walk import bound_vars, conj, conjuncts, free_symbols, nodes
 from . import loops, odecuts, tactics
 
 MAX_ROUNDS = 6          # Houdini rounds per entry
@@ -295,6 +295,22 @@ class _Facts:
             elif isinstance(n, ir.Test):
                 tests.append(n.cond)
         self.pre, self.post, self.invariants, self.tests = pre, post, loops_, tests
+        # the precondition's equations between symbols no program changes
+        # (b = 2*s): the proposers read the field with them put in, so that
+        # a Darboux polynomial that exists only under them is found (the
+        # rules still have the equation as a fact, and check every cut)
+        bound = set()
+        for n in nodes(model.problem):
+            if isinstance(n, (ir.Box, ir.Diamond)):
+                bound |= bound_vars(n.program)
+        self.equal: Dict[str, ir.Term] = {}
+        for c in pre:
+            if isinstance(c, ir.Cmp) and c.op == "=":
+                for x, e in ((c.left, c.right), (c.right, c.left)):
+                    if isinstance(x, ir.Var) and x.name not in bound | set(self.equal) \
+                            and not free_symbols(e) & (bound | {x.name} | set(self.equal)):
+                        self.equal[x.name] = e
+                        break
 
     def context(self, a: ir.ODE, hint_cuts) -> odecuts.Context:
         ev = frozenset(x for x, _ in a.eqs)
@@ -311,7 +327,7 @@ class _Facts:
                         not isinstance(case, ir.TrueF):
                     guards.append(case)
         return odecuts.Context(signs, targets, guards[:6], list(hint_cuts),
-                               self._barrier_problem(a))
+                               self._barrier_problem(a), equal=dict(self.equal))
 
     def _barrier_problem(self, a: ir.ODE):
         """(precondition conjuncts, postcondition) when the Problem is

@@ -113,6 +113,63 @@ def darboux(field_: Dict[str, object], clock: str, polys) -> List[object]:
             add(f)
     for p in _eigen(fs, gens):
         add(p)
+    if len(out) < MAX_FACTORS:
+        for p in _diagonal_cofactors(fs, gens):
+            add(p)
+    return out
+
+
+MAX_COFACTORS = 8       # constant cofactors tried by ``_diagonal_cofactors``
+
+
+def _diagonal_cofactors(fs, gens) -> list:
+    """Polynomials p of degree 1 or 2 with p' = lam*p for a constant lam
+    among the field's diagonal coefficients d_i (of x_i in x_i') and their
+    sums d_i + d_j (the exponents a monomial's cofactor collects): for a
+    fixed lam, p' - lam*p = 0 is linear in p's coefficients (its nullspace,
+    exact, over the constants). For nonlinear fields and symbolic
+    coefficients, where ``_eigen`` does not apply (the Lorenz system's
+    x^2 - 2*s*z with b = 2*s: lam = -b)."""
+    from .odecuts import nullspace
+    if len(gens) > 4:
+        return []
+    try:
+        diag = [sympy.Poly(fs[g], *gens).coeff_monomial(g) for g in gens]
+    except Exception:
+        return []
+    lams = []
+    for i, a in enumerate(diag):
+        for b in [sympy.Integer(0)] + diag[i:]:
+            lam = sympy.expand(a + b)
+            if lam != 0 and lam not in lams:
+                lams.append(lam)
+    monos = [m for m in sorted(sympy.itermonomials(gens, 2), key=sympy.default_sort_key)
+             if m != 1]
+    if len(monos) > MAX_TEMPLATE:
+        return []
+    cs = sympy.symbols(f"c#0:{len(monos)}")
+    p = sum(c * m for c, m in zip(cs, monos))
+    lie = sympy.expand(_lie(p, fs))
+    out = []
+    for lam in lams[:MAX_COFACTORS]:
+        e = sympy.expand(lie - lam * p)
+        try:
+            eqs = sympy.Poly(e, *gens).coeffs()
+        except Exception:
+            continue
+        rows = sympy.Matrix([[sympy.diff(q, c) for c in cs] for q in eqs])
+        for v in nullspace(rows)[:2]:
+            q = sympy.cancel(sympy.together(sum(c * m for c, m in zip(v, monos))))
+            if q == 0:
+                continue
+            # the polynomial part, without the constants' common factor (a
+            # cut must not divide by a constant of unknown sign)
+            num = sympy.fraction(q)[0]
+            try:
+                q = sympy.Poly(num, *gens).primitive()[1].as_expr()
+            except Exception:
+                continue
+            out.append(sympy.expand(q))
     return out
 
 

@@ -35,7 +35,7 @@ from typing import Dict, List, Optional, Tuple
 import sympy
 
 from ..frontend import ir, printer
-from ..frontend.walk import conjuncts, free_symbols, map_formula_terms, map_term
+from ..frontend.walk import conjuncts, free_symbols, map_formula_terms, map_term, substitute
 from ..logic.lie import NotDifferentiable, from_sympy, to_sympy
 from . import horizon
 
@@ -59,6 +59,9 @@ class Context:
     barrier: Optional[tuple] = None
     # filled by ``propose``: candidate (as .kyx text) -> the technique that proposed it
     tags: Dict[str, str] = field(default_factory=dict)
+    # the precondition's equations between constants (b -> 2*s): the field
+    # is read with them put in (``Synthesizer``'s ``_Facts``)
+    equal: Dict[str, ir.Term] = field(default_factory=dict)
     # filled by ``propose``: more candidates by tier, computed when first called
     # (``Synthesizer.escalate`` calls it when the rounds reach tier 1)
     deferred: Optional[object] = None
@@ -187,7 +190,8 @@ def propose(ode: ir.ODE, clock: str, ctx: Context) -> List[List[ir.Formula]]:
     xs = [x for x, _ in ode.eqs]
     ev = frozenset(xs) | {clock}
     try:
-        field_ = {x: sympy.expand(to_sympy(rhs, ev)) for x, rhs in ode.eqs}
+        field_ = {x: sympy.expand(to_sympy(substitute(rhs, ctx.equal) if ctx.equal else rhs, ev))
+                  for x, rhs in ode.eqs}
     except NotDifferentiable:
         return [[] for _ in range(TIERS)]
     field_.setdefault(clock, sympy.Integer(1))
