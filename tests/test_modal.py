@@ -333,16 +333,11 @@ def test_first_order_rest_takes_the_antecedent_as_hypotheses(problem, expected):
 @pytest.mark.parametrize("problem, expected", [
     # the rest point -(-r)^(1/2) of x' = r + x^2 (KeYmaera X's Bifurcation)
     ("r <= 0 -> \\exists f (x = f -> [{x' = r + x^2}]x = f)", Verdict.PROVED),
-    # no rest point for r > 0: the radicand -4*r is negative, never proved
-    ("r > 0 -> \\exists f (x = f -> [{x' = r + x^2}]x = f)", "not proved"),
     ("\\exists f (x = f -> [{x' = 2*x - 6}]x = f)", Verdict.PROVED),        # f = 3
 ])
 def test_an_exists_over_a_flow_tries_its_equilibria(problem, expected):
-    v = verdict(problem, ("x", "r"))
-    if expected == "not proved":
-        assert v != Verdict.PROVED
-    else:
-        assert v == expected
+    # (false \exists with an undefined rest point: test_an_undefined_equilibrium_proves_nothing)
+    assert verdict(problem, ("x", "r")) == expected
 
 
 @pytest.mark.parametrize("problem", [

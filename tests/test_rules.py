@@ -335,7 +335,17 @@ def test_darboux_remainder_sign_and_equalities():
     assert check("Real x;", "x = 0 -> [{x' = x}]x = 0") == "proved"
 
 
+def _rules_only(pvars, formula, defs=""):
+    """The rules' verdict without the falsification search (a flow without
+    a closed form makes the search run its whole budget on a false case)."""
+    from drillsmt.checker import check_text
+    [r] = check_text(problem(pvars, formula, defs), "<test>", 5.0, search=0, bmc=False,
+                     synthesis=False)
+    return str(r.verdict)
+
+
 def test_exp_sin_cos_are_differentiated_by_the_chain_rule():
+    check = _rules_only
     defs = "import kyx.math.{exp,sin,cos};"
     # (exp(x)*z)' = exp(x)*z - exp(x)*z = 0: a conserved quantity
     assert check("Real x; Real z; Real y;", "y = exp(x)*z -> [{x' = 1, z' = -z}]exp(x)*z = y",
