@@ -610,7 +610,8 @@ def _equilibria(f: ir.Formula) -> List[ir.Term]:
                 p = to_rat(rhs, ev)
             except NotDifferentiable:
                 continue
-            if not p.is_polynomial_in(ev) or (p.symbols() & ev) - {x} or p.degree(x) not in (1, 2):
+            if not p.is_polynomial_in(ev) or (p.symbols() & ev) - {x} or p.degree(x) not in (1, 2) \
+                    or any(n.startswith("fn#") for n in p.symbols()):     # exp(x) is no constant
                 continue
             k = p.degree(x)
             cs = [p.coeff(x, i) for i in range(k + 1)]
