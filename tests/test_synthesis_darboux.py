@@ -191,3 +191,16 @@ def test_the_preconditions_equations_between_constants_reach_the_proposers():
     # s = 1, r = 10 from x = 1, y = 0, z = 0 takes x^2 - 2*z down to -26)
     r = _one(problem(decl, f"x^2 - 2*s*z >= 1 -> [{ode}]x^2 >= 2*s*z", defs))
     assert r.verdict != Verdict.PROVED
+
+
+def test_a_constant_cofactor_makes_a_darboux_polynomial_monotone():
+    # (y^2 + z^2)' = -2*(y^2 + z^2): y^2 + z^2 <= old(y)^2 + old(z)^2
+    decl = "Real x; Real y; Real z;"
+    ode = "{x' = s*(y - x), y' = -y - x*z, z' = -z + x*y}"
+    r = _one(problem(decl, f"2*y^2 + z^2 <= 0.5 -> [{ode}]y^2 + 2*z^2 <= 5", "Real s;"))
+    assert r.verdict == Verdict.PROVED, r.message
+    assert any("y^2 + z^2 <= old(y)^2 + old(z)^2" in n for n in r.notes), r.notes
+    # y' = y - x*z: y^2 + z^2 is no Darboux polynomial, and y grows (z = 0, x = 0)
+    ode = "{x' = s*(y - x), y' = y - x*z, z' = -z + x*y}"
+    r = _one(problem(decl, f"2*y^2 + z^2 <= 0.5 -> [{ode}]y^2 + 2*z^2 <= 5", "Real s;"))
+    assert r.verdict != Verdict.PROVED

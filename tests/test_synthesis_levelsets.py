@@ -161,3 +161,13 @@ def test_every_return_of_level_cuts_says_whether_it_is_an_integral():
                                parse_formula("t <= 0.1"),
                                lambda t: to_sympy(t, frozenset({"v", "a", "t"})))
     assert out and all(len(c) == 4 for c in out), out
+
+
+def test_the_squares_of_the_variables_pre_and_post_read_are_a_shape():
+    # the Lorenz system at r = 0 with s = 10: y^2 + z^2 (x left out) decreases
+    y, z, x = (sympy.Symbol(n, real=True) for n in ("y", "z", "x"))
+    field = {"x": 10 * (y - x), "y": -y - x * z, "z": -z + x * y, "t": ONE}
+    out = levelsets.level_cuts(field, "t", [parse_formula("2*y^2 + z^2 <= 0.5")],
+                               parse_formula("y^2 + 2*z^2 <= 5"), None,
+                               lambda t: to_sympy(t, frozenset({"x", "y", "z", "t"})))
+    assert any(sympy.expand(f - (y ** 2 + z ** 2)) == 0 and op == "<=" for f, op, c, _ in out), out

@@ -247,6 +247,11 @@ def level_cuts(field_, clock: str, pre: List[ir.Formula], post: Optional[ir.Form
     funcs = list(integrals)
     shapes = [sum(g ** 2 for g in gens)] + _polys(pre, gens, to_sympy)[:2] + \
         _polys([post], gens, to_sympy)[:2]
+    # the squares of the variables the pre- and postcondition speak of (a
+    # Lyapunov function of a subsystem: y^2 + z^2 of the Lorenz system at r = 0)
+    named = {g for g in gens if str(g) in set().union(*map(free_symbols, pre + [post]))}
+    if 1 < len(named) < len(gens):
+        shapes.insert(1, sum(g ** 2 for g in gens if g in named))
     for s in shapes:
         s = sympy.expand(s)
         if s not in funcs and -s not in funcs:

@@ -596,6 +596,8 @@ def _darboux_cuts(field_, clock, ev, formulas, extra=()) -> List[ir.Formula]:
     from .darboux import darboux, polynomials_of
     polys = polynomials_of(formulas, lambda t: to_sympy(t, ev)) + list(extra)
     out = []
+    names = sorted(x for x in field_ if x != clock)
+    gens = [sympy.Symbol(x, real=True) for x in names]
     for p in darboux(field_, clock, polys)[:MAX_DARBOUX]:
         try:
             t = to_ir(p, clock)
@@ -603,6 +605,23 @@ def _darboux_cuts(field_, clock, ev, formulas, extra=()) -> List[ir.Formula]:
             continue
         for op in ("=", ">", "<", ">=", "<="):
             out.append(ir.Cmp(op, t, ZERO))
+        # a constant cofactor lam: p moves monotonically towards 0 (lam < 0)
+        # or away from it, so p <= old(p) or p >= old(p) holds on one side
+        # of 0 (dbx proves it: the remainder is lam*old(p)); y^2 + z^2 of
+        # the Lorenz system at r = 0 shrinks
+        try:
+            lie = sympy.expand(sum(sympy.diff(p, g) * field_[x] for g, x in zip(gens, names)))
+            lam = sympy.cancel(lie / p)
+        except Exception:
+            continue
+        if lam.is_number and lam != 0:
+            old = p.subs({g: _old(x) for g, x in zip(gens, names)}, simultaneous=True)
+            try:
+                t_old = to_ir(old, clock)
+            except NotDifferentiable:
+                continue
+            for op in (("<=", ">=") if lam < 0 else (">=", "<=")):
+                out.append(ir.Cmp(op, t, t_old))
     return out
 
 
