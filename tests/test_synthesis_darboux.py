@@ -40,8 +40,13 @@ def test_eigenvectors_of_a_linear_field():
     # x' = y, y' = x: x + y grows like e^t, x - y like e^-t; x^2 - y^2 is conserved
     ps = darboux.darboux({"x": Y, "y": X}, "t", [])
     assert X + Y in ps and X - Y in ps
-    assert any(sympy.expand(p - (X ** 2 - Y ** 2)) == 0 or sympy.expand(p + (Y ** 2 - X ** 2)) == 0
-               for p in ps), ps
+    # x^2 - y^2 = (x + y)*(x - y) is a product of those: left out (its sign
+    # cuts follow from theirs)
+    assert not any(sympy.expand(p - (X ** 2 - Y ** 2)) == 0 or
+                   sympy.expand(p + (Y ** 2 - X ** 2)) == 0 for p in ps), ps
+    # an irreducible quadratic eigenvector stays: x^2 + y^2 of x' = -x + y, y' = -x - y
+    ps = darboux.darboux({"x": -X + Y, "y": -X - Y}, "t", [])
+    assert any(sympy.expand(p - (X ** 2 + Y ** 2)) == 0 for p in ps), ps
 
 
 def test_the_darboux_sign_cut_proves_what_dI_cannot():
@@ -129,7 +134,11 @@ def test_barrier_certificates_are_fitted_and_rational():
 
 
 @pytest.mark.slow
-def test_a_barrier_certificate_proves_what_nothing_else_does():
+def test_a_barrier_certificate_proves_what_nothing_else_does(monkeypatch):
+    # (x^2 + y^2 is a Darboux polynomial with cofactor -2 here, whose monotone
+    # cut proves it too: the Darboux and level-set proposers are turned off)
+    monkeypatch.setattr(odecuts, "_darboux_cuts", lambda *a, **k: [])
+    monkeypatch.setattr(odecuts, "_level_cuts", lambda *a, **k: [])
     r = _one(BARRIER, ignore_annotations=True)
     assert r.verdict == Verdict.PROVED, r.message
     assert any("barrier certificates" in n for n in r.notes), r.notes

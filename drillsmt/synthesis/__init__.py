@@ -52,6 +52,7 @@ BASE_QUERIES = 150     # new solver queries per entry: a base ...
 QUERIES_PER_GOAL = 30   # ... and this many per obligation left unproved as written,
 MAX_QUERIES = 600       # ... at most (model 4 without annotations needs about 320)
 MAX_CUTS = 40           # candidates per ODE
+MAX_FIRST_TIER = 28     # ... of them in the first tier at most
 MAX_DEFERRED = 8        # ... and this many more computed later (fitted certificates)
 CLOCK = "t__syn"        # the clock ghost's name (the rules refuse it if taken)
 # what each tier of odecuts.propose holds
@@ -147,7 +148,10 @@ class Synthesizer:
                 tiers = []
             cuts, tier_of = [], []
             for k, t in enumerate(tiers):
-                for c in t[:max(0, MAX_CUTS - len(cuts))]:
+                # the first tier leaves room for the later ones (many Darboux
+                # sign cuts would otherwise crowd out every bound and box)
+                cap = MAX_FIRST_TIER if k == 0 else MAX_CUTS
+                for c in t[:max(0, min(cap, MAX_CUTS) - len(cuts))]:
                     cuts.append(c)
                     tier_of.append(k)
             tags = tuple(ctx.tags.get(printer.formula(c), TECHNIQUES[min(k, len(TECHNIQUES) - 1)])

@@ -86,6 +86,12 @@ def darboux(field_: Dict[str, object], clock: str, polys) -> List[object]:
         p = sympy.expand(p)
         if p.is_number or not (p.free_symbols & set(gens)):
             return
+        try:
+            _, fl = sympy.factor_list(p, *gens)
+        except Exception:
+            fl = [(p, 1)]
+        if sum(e for _, e in fl) > 1:
+            return          # a product: its factors' sign cuts say as much
         # one representative up to a constant factor (leading coefficient 1)
         try:
             lc = sympy.Poly(p, *gens).LC()
