@@ -330,8 +330,11 @@ class _Facts:
                 if case not in guards and not (free_symbols(case) & ev) and \
                         not isinstance(case, ir.TrueF):
                     guards.append(case)
-        return odecuts.Context(signs, targets, guards[:6], list(hint_cuts),
-                               self._barrier_problem(a), equal=dict(self.equal))
+        problem = self._barrier_problem(a)
+        # (only for ``pre -> [ode] post``: inside a program, the proposals the
+        # numbers change (bounds, guarded targets) fared worse in the corpus)
+        return odecuts.Context(signs, targets, guards[:6], list(hint_cuts), problem,
+                               equal=dict(self.equal) if problem is not None else {})
 
     def _barrier_problem(self, a: ir.ODE):
         """(precondition conjuncts, postcondition) when the Problem is
