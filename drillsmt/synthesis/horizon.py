@@ -38,63 +38,69 @@ from typing import Dict, List, Optional, Tuple
 from ..frontend import ir
 from ..frontend.walk import conjuncts, constant_value, free_symbols
 
-Interval = Tuple[float, float]
 GROWTH_ROUNDS = 40          # widenings of the box before giving up
 MAX_WIDTH = 1e6             # a box wider than this: the flow is not bounded over H
 DIGITS = 4                  # significant digits of the proposed slopes
 
 
 # ------------------------------------------------------------ intervals
-def _mul(a: Interval, b: Interval) -> Interval:
+def _mul(a, b):
     ps = [x * y for x in a for y in b]
-    ps = [0.0 if math.isnan(p) else p for p in ps]      # 0 * inf
+    ps = [p - p if p != p else p for p in ps]        # 0 * inf (a NaN): 0
     return min(ps), max(ps)
 
 
-def _pow(a: Interval, n: int) -> Interval:
+def _pow(a, n: int):
     lo, hi = a
     if n == 0:
-        return 1.0, 1.0
+        return lo ** 0, lo ** 0
     if n % 2 == 1 or lo >= 0:
-        return (lo ** n, hi ** n) if lo >= 0 or n % 2 == 1 else (hi ** n, lo ** n)
+        return lo ** n, hi ** n
     if hi <= 0:
         return hi ** n, lo ** n
-    return 0.0, max(lo ** n, hi ** n)
+    return lo - lo, max(lo ** n, hi ** n)
 
 
-def interval(t: ir.Term, env: Dict[str, Interval]) -> Optional[Interval]:
-    """An enclosure of ``t`` over the box ``env`` (float arithmetic, widened
-    by the caller's margins), or None where a symbol is unbounded or a
-    construct is outside + - * / integer powers, abs, min and max."""
+MAX_POWER = 16      # a larger integer power: no enclosure (exact bounds would swell)
+
+
+def interval(t: ir.Term, env: Dict[str, tuple], exact: bool = False) -> Optional[tuple]:
+    """An enclosure of ``t`` over the box ``env``, or None where a symbol is
+    unbounded or a construct is outside + - * / integer powers, abs, min
+    and max. In floats (widened by the caller's margins), or with
+    ``exact`` in the rationals of ``env`` (the precondition's bounds: the
+    cut's init obligation asks them exactly)."""
+    def rec(u):
+        return interval(u, env, exact)
     if isinstance(t, ir.Number):
-        v = float(t.value)
+        v = t.value if exact else float(t.value)
         return v, v
     if isinstance(t, ir.Var):
         return env.get(t.name)
     if isinstance(t, ir.FuncApp):
         if not t.args:
             return env.get(t.name)
-        args = [interval(a, env) for a in t.args]
+        args = [rec(a) for a in t.args]
         if any(a is None for a in args):
             return None
         if t.name == "abs" and len(args) == 1:
             lo, hi = args[0]
-            return (0.0 if lo <= 0 <= hi else min(abs(lo), abs(hi))), max(abs(lo), abs(hi))
+            return (lo - lo if lo <= 0 <= hi else min(abs(lo), abs(hi))), max(abs(lo), abs(hi))
         if t.name in ("min", "max") and len(args) == 2:
             (a, b), (c, d) = args
             return (min(a, c), min(b, d)) if t.name == "min" else (max(a, c), max(b, d))
         return None
     if isinstance(t, ir.Neg):
-        a = interval(t.arg, env)
+        a = rec(t.arg)
         return None if a is None else (-a[1], -a[0])
     if isinstance(t, ir.BinOp):
-        a, b = interval(t.left, env), None
+        a = rec(t.left)
         if t.op == "^":
             n = constant_value(t.right)
-            if a is None or n is None or n.denominator != 1 or n < 0:
+            if a is None or n is None or n.denominator != 1 or not 0 <= n <= MAX_POWER:
                 return None
             return _pow(a, int(n))
-        b = interval(t.right, env)
+        b = rec(t.right)
         if a is None or b is None:
             return None
         if t.op == "+":
@@ -110,59 +116,13 @@ def interval(t: ir.Term, env: Dict[str, Interval]) -> Optional[Interval]:
     return None
 
 
-def _exact(t: ir.Term, env: Dict[str, Tuple[Fraction, Fraction]]):
-    """``interval`` in exact rationals, for the precondition's bounds (the
-    cut's init obligation asks them exactly); None where it cannot."""
-    if isinstance(t, ir.Number):
-        return t.value, t.value
-    if isinstance(t, (ir.Var, ir.FuncApp)) and not getattr(t, "args", ()):
-        return env.get(t.name)
-    if isinstance(t, ir.FuncApp):
-        args = [_exact(a, env) for a in t.args]
-        if any(a is None for a in args):
-            return None
-        if t.name == "abs" and len(args) == 1:
-            lo, hi = args[0]
-            return (Fraction(0) if lo <= 0 <= hi else min(abs(lo), abs(hi))), max(abs(lo), abs(hi))
-        if t.name in ("min", "max") and len(args) == 2:
-            (a, b), (c, d) = args
-            return (min(a, c), min(b, d)) if t.name == "min" else (max(a, c), max(b, d))
-        return None
-    if isinstance(t, ir.Neg):
-        a = _exact(t.arg, env)
-        return None if a is None else (-a[1], -a[0])
-    if isinstance(t, ir.BinOp):
-        a = _exact(t.left, env)
-        if t.op == "^":
-            n = constant_value(t.right)
-            if a is None or n is None or n.denominator != 1 or n < 0 or n > 16:
-                return None
-            return _pow(a, int(n))
-        b = _exact(t.right, env)
-        if a is None or b is None:
-            return None
-        if t.op == "+":
-            return a[0] + b[0], a[1] + b[1]
-        if t.op == "-":
-            return a[0] - b[1], a[1] - b[0]
-        if t.op == "*":
-            ps = [x * y for x in a for y in b]
-            return min(ps), max(ps)
-        if t.op == "/":
-            if b[0] <= 0 <= b[1]:
-                return None
-            ps = [x / y for x in a for y in b]
-            return min(ps), max(ps)
-    return None
-
-
 def _decided(f: ir.Formula, env) -> Optional[bool]:
     """Is ``f`` true (False: false) on the whole box ``env``? None: not decided."""
     if isinstance(f, ir.And):
         a, b = _decided(f.left, env), _decided(f.right, env)
         return False if False in (a, b) else (True if a is True and b is True else None)
     if isinstance(f, ir.Cmp):
-        a, b = _exact(f.left, env), _exact(f.right, env)
+        a, b = interval(f.left, env, True), interval(f.right, env, True)
         if a is None or b is None:
             return None
         if f.op in ("<=", "<"):
@@ -193,7 +153,7 @@ def precondition_box(pre: List[ir.Formula]) -> Dict[str, Tuple[Fraction, Fractio
         return None
 
     def bound(x, op, e):
-        iv = _exact(e, env())
+        iv = interval(e, env(), True)
         if iv is None:
             return False
         changed = False
@@ -287,13 +247,19 @@ def cuts(ode: ir.ODE, clock: str, pre: List[ir.Formula]) -> List[ir.Formula]:
     # how far below l and above h the box reaches: apart, so that a fast
     # fall does not widen the box upwards too (interval arithmetic then
     # overestimates every rate that reads x)
+    def around(down, up):
+        """The box: each x from l - down[x] to h + up[x], the constants at
+        their intervals, the clock over the horizon."""
+        box = dict(consts)
+        box.update({x: (init[x][0] - down[x], init[x][1] + up[x]) for x in xs})
+        box[clock] = (float(start[clock][0]), float(T))
+        return box
+
     below = {x: 1e-6 + 1e-3 * (init[x][1] - init[x][0]) for x in xs}
     above = dict(below)
     slopes = None
     for _ in range(GROWTH_ROUNDS):
-        box = dict(consts)
-        box.update({x: (init[x][0] - below[x], init[x][1] + above[x]) for x in xs})
-        box[clock] = (float(start[clock][0]), float(T))
+        box = around(below, above)
         rates = {x: interval(field[x], box) for x in xs}
         if any(r is None or not all(math.isfinite(v) for v in r) for r in rates.values()):
             return []
@@ -330,10 +296,8 @@ def cuts(ode: ir.ODE, clock: str, pre: List[ir.Formula]) -> List[ir.Formula]:
     # atom cannot give (v >= -5 for the post v^2 <= 25 from v = -5)
     up, down = [], []
     while True:
-        box = dict(consts)
-        box.update({x: (init[x][0] - (0.0 if x in up else below[x]),
-                        init[x][1] + (0.0 if x in down else above[x])) for x in xs})
-        box[clock] = (float(start[clock][0]), float(T))
+        box = around({x: 0.0 if x in up else below[x] for x in xs},
+                     {x: 0.0 if x in down else above[x] for x in xs})
         found = False
         for x in xs:
             r = interval(field[x], box)
