@@ -19,7 +19,7 @@ import sympy
 
 from conftest import ENCODINGS, problem
 from drillsmt.checker import check_file, check_text, read_text
-from drillsmt.dynamics import arith, flows, replay
+from drillsmt.dynamics import arith, closedform, flows, replay
 from drillsmt.dynamics.simulate import (DOMAIN_TOL, Decisions, Given, Point, Policy,
                                         Simulator, Trace, simulate)
 from drillsmt.frontend.elaborate import elaborate
@@ -27,7 +27,7 @@ from drillsmt.frontend.parser import parse_archive, parse_formula, parse_program
 from drillsmt.verdict import Verdict
 
 FLAWED = ENCODINGS / "flawed"
-T = flows.TIME                        # the closed forms' time symbol
+T = sympy.Symbol(closedform.TIME_NAME, real=True)     # the closed forms' time, in sympy
 
 
 def _model(path):
@@ -83,7 +83,7 @@ def test_exponential_closed_form_matches_the_analytic_solution():
     hand = {"w": W + (w0 - W) * sympy.exp(-k * T),
             "pos": p0 + sympy.Rational(1, 3) * 3 * T
             + sympy.Rational(2, 5) * (W * T + (w0 - W) * (1 - sympy.exp(-k * T)) / k)}
-    exprs = dict(cf.exprs)
+    exprs = {x: arith.to_sympy(e) for x, e in cf.exprs}       # IR terms
     for x in ("w", "pos"):
         assert sympy.simplify(exprs[x] - hand[x]) == 0, (x, exprs[x])
     # numerically, at several times, to 1e-12 relative
@@ -110,7 +110,7 @@ def test_exponential_flow_in_the_simulator_and_rigorously():
     cf = flows.closed_form(ode, EXP)
     at = dict(EXP_START, **{T.name: F(3, 2)})
     for x, e in cf.exprs:
-        enc = arith.rsympy(e, at)
+        enc = arith.rterm(e, at)
         true = {"w": w, "pos": pos}[x]
         assert isinstance(enc, arith.Interval)
         assert enc.a <= true <= enc.b
@@ -121,7 +121,7 @@ def test_polynomial_closed_form_is_exact():
     ode = parse_program("{x' = v, v' = a}")
     cf = flows.closed_form(ode, {"a": F(-3, 7)})
     assert cf is not None and cf.kind == "polynomial"
-    exprs = dict(cf.exprs)
+    exprs = {x: arith.to_sympy(e) for x, e in cf.exprs}
     x0, v0 = _sym("x"), _sym("v")
     a = sympy.Rational(-3, 7)
     assert sympy.expand(exprs["x"] - (x0 + v0 * T + a * T**2 / 2)) == 0
@@ -129,7 +129,7 @@ def test_polynomial_closed_form_is_exact():
     # evaluated rigorously at rational times it stays an exact Fraction
     for t in (F(0), F(1, 3), F(5, 2), F(10)):
         at = {"x": F(2, 9), "v": F(5, 4), T.name: t}
-        got = arith.rsympy(exprs["x"], at)
+        got = arith.rterm(dict(cf.exprs)["x"], at)
         assert isinstance(got, F)
         assert got == F(2, 9) + F(5, 4) * t + F(-3, 7) * t * t / 2
 

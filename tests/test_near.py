@@ -87,32 +87,35 @@ def _model(text):
     return elaborate(a.entries[0], "<m>", text, a.shared_definitions)
 
 
-@pytest.mark.slow
 def test_closed_form_cases_split_on_the_rate():
     import sympy
-    from drillsmt.dynamics.closedform import TIME, solve_cases
-    c, x, v, k = sympy.symbols("c x v k", real=True)
-    cases, open_ = solve_cases({"x": c * x + 1}, ["x"])
+    from drillsmt.dynamics.closedform import TIME_NAME, solve_cases
+    from drillsmt.dynamics.rigorous import to_sympy
+    from drillsmt.frontend import ir
+    from drillsmt.frontend.parser import parse_term
+    TIME = sympy.Symbol(TIME_NAME, real=True)
+    x, v = sympy.symbols("x v", real=True)
+    cases, open_ = solve_cases({"x": parse_term("c*x + 1")}, ["x"])
     assert open_ == () and len(cases) == 2
     zero = cases[1]
-    assert zero.zero == (("c", 0),) and sympy.expand(zero.solution["x"] - (x + TIME)) == 0
-    assert cases[0].nonzero == (c,)
+    assert zero.zero == (("c", ir.Number(F(0))),)
+    assert sympy.expand(to_sympy(zero.solution["x"]) - (x + TIME)) == 0
+    assert cases[0].nonzero == (ir.Var("c"),)
     # a divisor inside a product with e^(ct) is found as its factor c - 2
-    cases, open_ = solve_cases({"x": (c - 2) * x + 1}, ["x"])
-    assert open_ == () and [z.zero for z in cases] == [(), (("c", 2),)]
+    cases, open_ = solve_cases({"x": parse_term("(c - 2)*x + 1")}, ["x"])
+    assert open_ == () and [z.zero for z in cases] == [(), (("c", ir.Number(F(2))),)]
     # each case is a solution of its own flow (verified as the general one is)
-    cases, _ = solve_cases({"x": v, "v": 1 - k * v}, ["x", "v"])
+    cases, _ = solve_cases({"x": parse_term("v"), "v": parse_term("1 - k*v")}, ["x", "v"])
     zero = [z for z in cases if z.zero][0]
-    assert sympy.expand(zero.solution["x"] - (x + v * TIME + TIME ** 2 / 2)) == 0
+    assert sympy.expand(to_sympy(zero.solution["x"]) - (x + v * TIME + TIME ** 2 / 2)) == 0
 
 
-@pytest.mark.slow
 def test_a_divisor_not_affine_in_a_symbol_is_not_split():
-    import sympy
     from drillsmt.dynamics.closedform import solve_cases
-    c, x = sympy.symbols("c x", real=True)
-    cases, open_ = solve_cases({"x": (c ** 2 - 2) * x + 1}, ["x"])
-    assert open_ == (c ** 2 - 2,) and len(cases) == 1
+    from drillsmt.frontend import printer
+    from drillsmt.frontend.parser import parse_term
+    cases, open_ = solve_cases({"x": parse_term("(c^2 - 2)*x + 1")}, ["x"])
+    assert [printer.term(d) for d in open_] == ["c^2 - 2"] and len(cases) == 1
 
 
 SAFE_RATE = """
@@ -145,7 +148,7 @@ Problem x = 0 & t = 0 -> [{x' = (c^2 - 2)*x + 1, t' = 1}] (x >= t | c^2 < 2) End
 End.
 """
     r = bmc.run(_model(text), 1, timeout=1.0, pin=False)
-    assert [d.replace(" ", "") for d in r.divisors] == ["(-2)+c^2"]
+    assert [d.replace(" ", "") for d in r.divisors] == ["c^2-2"]
 
 
 def test_the_parametric_form_takes_the_zero_case_per_lane():

@@ -4,6 +4,12 @@ numpy floats or arrays (broadcast): never decides a verdict. The rigorous
 mode (exact rationals, mpmath intervals) that re-checks a run before it may
 refute a Problem is ``rigorous``; its names are re-exported here for the
 modules that use both.
+
+Plain Python floats (one state, as a replay reads its points) are computed
+without numpy, with numpy's float semantics (x/0 is inf or nan, a negative
+base to a fractional power nan, an overflow inf, comparisons with nan
+false): numpy is imported when an array, a numpy scalar or a function
+(exp, sin, ...) is met, so that a replay of a discrete run loads none.
 """
 
 from __future__ import annotations
@@ -11,16 +17,67 @@ from __future__ import annotations
 import math
 from typing import Dict, Optional
 
-import numpy as np
-
 from ..frontend import ir
 from .rigorous import (Interval, NotRigorous, NotSimulable, radd, rcmp, rdiv, rexp,  # noqa: F401
-                       rformula, rmul, rpow, rsub, rsympy, rterm, to_interval, to_sympy)
+                       rformula, rmul, rpow, rsub, rterm, to_interval, to_sympy)
 
 
 # ------------------------------------------------------------ float mode
-_NP_FUNCS = {"exp": np.exp, "sin": np.sin, "cos": np.cos, "tan": np.tan, "abs": np.abs,
-             "min": np.minimum, "max": np.maximum}
+_NP_FUNCS = {"exp": "exp", "sin": "sin", "cos": "cos", "tan": "tan", "abs": "abs",
+             "min": "minimum", "max": "maximum"}
+
+_PLAIN = (float, int, bool)        # exactly these types: numpy's scalars go to numpy
+
+
+def _plain(*xs) -> bool:
+    return all(type(x) in _PLAIN for x in xs)
+
+
+class _LazyNumpy:
+    """``np`` until numpy is first needed: then numpy itself (the module
+    global is rebound, so later calls pay nothing)."""
+
+    def __getattr__(self, name):
+        import numpy
+        globals()["np"] = numpy
+        return getattr(numpy, name)
+
+
+np = _LazyNumpy()
+
+
+def _divide(a: float, b: float) -> float:
+    """a / b as numpy divides floats: x/0 is +-inf, 0/0 and nan/0 nan."""
+    if b != 0 or b != b:
+        return a / b
+    if a != a or a == 0:
+        return math.nan
+    return math.copysign(math.inf, a) * math.copysign(1.0, b)
+
+
+def _odd(b: float) -> bool:
+    return math.isfinite(b) and b == int(b) and int(b) % 2 == 1
+
+
+def _power(a: float, b: float) -> float:
+    """a ** b as numpy's float power: nan for a negative base and a
+    fractional exponent, +-inf for 0 to a negative power and on overflow."""
+    a, b = float(a), float(b)
+    if -math.inf < a < 0 and math.isfinite(b) and b != int(b):
+        return math.nan
+    if a == -math.inf and b == 0.5:          # numpy takes x^0.5 as sqrt(x)
+        return math.nan
+    try:
+        r = a ** b
+    except ZeroDivisionError:                # 0 ** negative
+        return math.copysign(math.inf, a) if _odd(b) else math.inf
+    except OverflowError:
+        return -math.inf if a < 0 and _odd(b) else math.inf
+    return math.nan if isinstance(r, complex) else r
+
+
+def _fmax(a: float, b: float) -> float:
+    return math.nan if a != a or b != b else max(a, b)
 
 
 def fterm(t: ir.Term, env: Dict[str, object]):
@@ -36,6 +93,17 @@ def fterm(t: ir.Term, env: Dict[str, object]):
         return -fterm(t.arg, env)
     if isinstance(t, ir.BinOp):
         a, b = fterm(t.left, env), fterm(t.right, env)
+        if _plain(a, b):
+            if t.op == "+":
+                return a + b
+            if t.op == "-":
+                return a - b
+            if t.op == "*":
+                return a * b
+            if t.op == "/":
+                return _divide(float(a), float(b))
+            if t.op == "^":
+                return _power(a, b)
         with np.errstate(all="ignore"):
             if t.op == "+":
                 return a + b
@@ -49,7 +117,7 @@ def fterm(t: ir.Term, env: Dict[str, object]):
                 return np.power(a, b)
     if isinstance(t, ir.FuncApp) and t.name in _NP_FUNCS:
         with np.errstate(all="ignore"):
-            return _NP_FUNCS[t.name](*[fterm(a, env) for a in t.args])
+            return getattr(np, _NP_FUNCS[t.name])(*[fterm(a, env) for a in t.args])
     raise NotSimulable(f"cannot simulate {type(t).__name__} "
                        f"{getattr(t, 'name', '')}".rstrip())
 
@@ -61,27 +129,43 @@ def fmag(t: ir.Term, env: Dict[str, object], scale: Optional[Dict[str, float]] =
     if isinstance(t, ir.Number):
         return abs(float(t.value))
     if isinstance(t, ir.Var):
-        v = np.abs(fterm(t, env))
+        v = fterm(t, env)
+        v = abs(v) if _plain(v) else np.abs(v)
         # a value computed along a flow carries the rounding of the larger
         # values it came from (w -> 0 from w0): ``scale`` gives that size
-        return np.maximum(v, scale[t.name]) if scale and t.name in scale else v
+        if scale and t.name in scale:
+            s = scale[t.name]
+            return _fmax(v, s) if _plain(v, s) else np.maximum(v, s)
+        return v
     if isinstance(t, ir.Neg):
         return fmag(t.arg, env, scale)
-    if isinstance(t, ir.BinOp):
+    if isinstance(t, ir.BinOp) and t.op in ("+", "-", "*", "/", "^"):
+        a = fmag(t.left, env, scale)
+        b = fterm(t.right, env) if t.op in ("/", "^") else fmag(t.right, env, scale)
+        if _plain(a, b):
+            if t.op in ("+", "-"):
+                return a + b
+            if t.op == "*":
+                return a * b
+            if t.op == "/":
+                return _divide(float(a), float(abs(b)))
+            return _power(a, b)
         with np.errstate(all="ignore"):
             if t.op in ("+", "-"):
-                return fmag(t.left, env, scale) + fmag(t.right, env, scale)
+                return a + b
             if t.op == "*":
-                return fmag(t.left, env, scale) * fmag(t.right, env, scale)
+                return a * b
             if t.op == "/":
-                return np.divide(fmag(t.left, env, scale), np.abs(fterm(t.right, env)))
-            if t.op == "^":
-                return np.power(fmag(t.left, env, scale), fterm(t.right, env))
-    return np.abs(fterm(t, env))
+                return np.divide(a, np.abs(b))
+            return np.power(a, b)
+    v = fterm(t, env)
+    return abs(v) if _plain(v) else np.abs(v)
 
 
-_FCMP = {"=": np.equal, "!=": np.not_equal, "<": np.less, "<=": np.less_equal,
-         ">": np.greater, ">=": np.greater_equal}
+_FCMP = {"=": "equal", "!=": "not_equal", "<": "less", "<=": "less_equal",
+         ">": "greater", ">=": "greater_equal"}
+_PYCMP = {"=": lambda a, b: a == b, "!=": lambda a, b: a != b, "<": lambda a, b: a < b,
+          "<=": lambda a, b: a <= b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b}
 
 
 def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0,
@@ -102,9 +186,24 @@ def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0,
         return False
     if isinstance(f, ir.Cmp):
         a, b = fterm(f.left, env), fterm(f.right, env)
+        if tol:
+            slack = tol * (fmag(f.left, env, scale) + fmag(f.right, env, scale))
+        if _plain(a, b) and (not tol or _plain(slack)):
+            if not tol:
+                return _PYCMP[f.op](a, b)
+            if f.op == "<=":
+                return a <= b + slack
+            if f.op == ">=":
+                return a >= b - slack
+            if f.op == "<":
+                return a < b - slack
+            if f.op == ">":
+                return a > b + slack
+            if f.op == "=":
+                return abs(a - b) <= slack
+            return abs(a - b) > slack
         with np.errstate(invalid="ignore"):
             if tol:
-                slack = tol * (fmag(f.left, env, scale) + fmag(f.right, env, scale))
                 if f.op == "<=":
                     return np.less_equal(a, b + slack)
                 if f.op == ">=":
@@ -116,18 +215,23 @@ def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0,
                 if f.op == "=":
                     return np.less_equal(np.abs(a - b), slack)
                 return np.greater(np.abs(a - b), slack)
-            return _FCMP[f.op](a, b)
+            return getattr(np, _FCMP[f.op])(a, b)
     if isinstance(f, ir.Not):
-        return np.logical_not(fformula(f.arg, env, tol, scale))
-    if isinstance(f, ir.And):
-        return np.logical_and(fformula(f.left, env, tol, scale), fformula(f.right, env, tol, scale))
-    if isinstance(f, ir.Or):
-        return np.logical_or(fformula(f.left, env, tol, scale), fformula(f.right, env, tol, scale))
-    if isinstance(f, ir.Imply):
-        return np.logical_or(np.logical_not(fformula(f.left, env, tol, scale)),
-                             fformula(f.right, env, tol, scale))
-    if isinstance(f, ir.Equiv):
-        return np.equal(fformula(f.left, env, tol, scale), fformula(f.right, env, tol, scale))
+        a = fformula(f.arg, env, tol, scale)
+        return (not a) if _plain(a) else np.logical_not(a)
+    if isinstance(f, (ir.And, ir.Or, ir.Imply, ir.Equiv)):
+        a, b = fformula(f.left, env, tol, scale), fformula(f.right, env, tol, scale)
+        if _plain(a, b):
+            a, b = bool(a), bool(b)
+            return {ir.And: lambda: a and b, ir.Or: lambda: a or b,
+                    ir.Imply: lambda: (not a) or b, ir.Equiv: lambda: a == b}[type(f)]()
+        if isinstance(f, ir.And):
+            return np.logical_and(a, b)
+        if isinstance(f, ir.Or):
+            return np.logical_or(a, b)
+        if isinstance(f, ir.Imply):
+            return np.logical_or(np.logical_not(a), b)
+        return np.equal(a, b)
     raise NotSimulable(f"cannot simulate a {type(f).__name__} formula")
 
 

@@ -11,7 +11,8 @@ found is a shortest one. "At any point, also inside a flow" needs nothing
 more: an ODE may stop at any time, so a run whose last flow stops at the
 violating instant is a run.
 
-Flows. Each ODE is solved once with its inputs symbolic (``closedform.solve_triangular``):
+Flows. Each ODE is solved once with its inputs symbolic (``closedform.solve_cases``,
+IR closed forms):
 - polynomial closed forms are encoded exactly;
 - exponential ones (``exp(a*t)``, the angular models) get a fresh variable
   ``E`` per exponential with sound polynomial bounds from Taylor's theorem
@@ -61,21 +62,20 @@ from dataclasses import KW_ONLY, dataclass, field, replace
 from fractions import Fraction
 from typing import Dict, List, Optional, Tuple
 
-import numpy as np
-import sympy
-
 from .. import caches
 from ..backends import z3backend
 from ..errors import Unsupported
 from ..frontend import ir, printer
-from ..frontend.walk import conj, free_symbols, nodes, substitute
+from ..frontend.walk import conj, constant_value, free_symbols, nodes, substitute
 from ..results import BmcStatus
-from . import arith, execute
-from .arith import NotSimulable, fformula
+from . import execute
 from .closedform import TIME, inputs_of, solve_cases
 from .execute import FlowStep as Step, alternatives, problem_parts
-from .flows import closed_form
-from .simulate import Given, Simulator
+from .rigorous import NotSimulable
+
+# numpy, the float simulator and its closed forms (sympy's lambdify) are
+# imported where a float is computed (``_violation_instant``,
+# ``float_trace``): the search and its confirmation need none of them
 
 DEFAULT_DEPTH = 5
 QUERY_TIMEOUT = 20.0       # seconds per Z3 query
@@ -132,9 +132,8 @@ def _solution(ode: ir.ODE):
     hit = _SOLVED.get(id(ode))
     if hit is None or hit[0] is not ode:
         try:
-            fieldf = {x: sympy.sympify(arith.to_sympy(rhs)) for x, rhs in ode.eqs}
-            sol = solve_cases(fieldf, [x for x, _ in ode.eqs])
-        except (NotSimulable, ZeroDivisionError, sympy.SympifyError, TypeError, ValueError):
+            sol = solve_cases({x: rhs for x, rhs in ode.eqs}, [x for x, _ in ode.eqs])
+        except (NotSimulable, ZeroDivisionError, TypeError, ValueError):
             sol = None
         hit = _SOLVED[id(ode)] = (ode, sol)
     if hit[1] is None:
@@ -189,41 +188,40 @@ class _Encoder:
     def term(self, t, env):
         return substitute(t, env)
 
-    # sympy closed form -> IR, exponentials replaced by bounded variables
-    def sym(self, e, env, at: ir.Term, cache, local=None):
-        """``local``: where a case's own constraints go; a divisor then
-        becomes a fresh inverse ``i`` with ``d^n * i = 1`` there (so that
-        the case holds only where d != 0, and no x/0 enters the query)."""
-        if e.is_Rational:
-            return ir.Number(Fraction(int(e.p), int(e.q)))
-        if e.is_Symbol:
-            if e == TIME:
+    # closed form (IR) -> solver IR, exponentials replaced by bounded variables
+    def sym(self, e: ir.Term, env, at: ir.Term, cache, local=None):
+        """The closed-form term ``e`` with the time as ``at``, the initial
+        values and inputs from ``env`` and each ``exp`` a fresh variable
+        bounded by ``exp_bounds``. ``local``: where a case's own
+        constraints go; a divisor then becomes a fresh inverse ``i`` with
+        ``d * i = 1`` there (so that the case holds only where d != 0, and
+        no x/0 enters the query)."""
+        if isinstance(e, ir.Number):
+            return e
+        if isinstance(e, ir.Var):
+            if e.name == TIME.name:
                 return at
-            return env.get(e.name, ir.Var(e.name))
-        if e.is_Add:
-            out = None
-            for a in e.args:
-                x = self.sym(a, env, at, cache, local)
-                out = x if out is None else ir.BinOp("+", out, x)
-            return out
-        if e.is_Mul:
-            out = None
-            for a in e.args:
-                x = self.sym(a, env, at, cache, local)
-                out = x if out is None else ir.BinOp("*", out, x)
-            return out
-        if e.is_Pow and e.args[1].is_Integer:
-            base, n = self.sym(e.args[0], env, at, cache, local), int(e.args[1])
+            return env.get(e.name, e)
+        if isinstance(e, ir.Neg):
+            return ir.Neg(self.sym(e.arg, env, at, cache, local))
+        if isinstance(e, ir.BinOp) and e.op in ("+", "-", "*"):
+            return ir.BinOp(e.op, self.sym(e.left, env, at, cache, local),
+                            self.sym(e.right, env, at, cache, local))
+        if isinstance(e, ir.BinOp) and e.op == "^":
+            n = constant_value(e.right)
+            if n is None or n.denominator != 1:
+                raise Unsupported("bmc: a power with a non-integer exponent in a closed form")
+            base = self.sym(e.left, env, at, cache, local)
             if n >= 0:
                 return ir.BinOp("^", base, ir.Number(Fraction(n)))
-            if local is not None:
-                inv = ir.Var(self.fresh("inv"))
-                local.append(ir.Cmp("=", ir.BinOp("*", ir.BinOp("^", base, ir.Number(
-                    Fraction(-n))), inv), ir.Number(Fraction(1))))
-                return inv
-            return ir.BinOp("/", ir.Number(Fraction(1)),
-                            ir.BinOp("^", base, ir.Number(Fraction(-n))))
-        if isinstance(e, sympy.exp):
+            return self._inverse(ir.BinOp("^", base, ir.Number(Fraction(-n))), local)
+        if isinstance(e, ir.BinOp) and e.op == "/":
+            num = self.sym(e.left, env, at, cache, local)
+            inv = self._inverse(self.sym(e.right, env, at, cache, local), local)
+            if isinstance(inv, ir.BinOp) and inv.op == "/":
+                return ir.BinOp("/", num, inv.right)
+            return ir.BinOp("*", num, inv)
+        if isinstance(e, ir.FuncApp) and e.name == "exp" and len(e.args) == 1:
             z = self.sym(e.args[0], env, at, cache, local)
             key = printer.term(z)
             if key not in cache:
@@ -234,7 +232,16 @@ class _Encoder:
                 self.exps += 1
                 cache[key] = ev
             return cache[key]
-        raise Unsupported(f"bmc: cannot encode {e.func.__name__} in a closed form")
+        what = e.name if isinstance(e, ir.FuncApp) else type(e).__name__
+        raise Unsupported(f"bmc: cannot encode {what} in a closed form")
+
+    def _inverse(self, d: ir.Term, local):
+        """1/d: a fresh variable with d * i = 1 in ``local``, or the division."""
+        if local is not None:
+            inv = ir.Var(self.fresh("inv"))
+            local.append(ir.Cmp("=", ir.BinOp("*", d, inv), ir.Number(Fraction(1))))
+            return inv
+        return ir.BinOp("/", ir.Number(Fraction(1)), d)
 
     def program(self, a, env, path):
         """(formula, env, script) for running ``a`` from ``env``."""
@@ -425,6 +432,10 @@ def _decisions(script, vals, out):
 # ------------------------------------------------ rigorous re-execution
 def _violation_instant(ode, env, tau) -> Optional[Fraction]:
     """Where the float solution of a flow first leaves its domain, or None."""
+    import numpy as np
+    from . import arith
+    from .arith import fformula
+    from .flows import closed_form
     try:
         cf = closed_form(ode, {n: Fraction(env[n]) if isinstance(env[n], Fraction)
                                else Fraction(arith.decimal(env[n])) for n in inputs_of(ode)})
@@ -466,6 +477,7 @@ def _confirm(program, start, decisions, assumptions, goal_false, goal_true):
 
 def float_trace(program, start, decisions):
     """The run in floats through the simulator, for plots and reports."""
+    from .simulate import Given, Simulator
     loops = [d[1] for d in decisions if d[0] == "loop"]
     rest = [(d[0], float(d[1])) if d[0] == "ode" else d for d in decisions if d[0] != "loop"]
 
@@ -662,7 +674,8 @@ def run(model, depth: int = DEFAULT_DEPTH, reach: Optional[ir.Formula] = None,
                     continue
                 for case in cases:
                     for s_, v in case.zero:
-                        q = {s_: Fraction(int(v.p), int(v.q))} if v.is_Rational else None
+                        c = constant_value(v)
+                        q = {s_: c} if c is not None else None
                         if q and s_ in model.constants and q not in zeros and \
                                 _possible(ctx, s_, q[s_]):
                             zeros.append(q)

@@ -54,15 +54,14 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Dict, List, Optional, Sequence, Tuple
 
-import sympy
 from mpmath import iv
 
 from ..frontend import ir, printer
-from ..frontend.walk import conj, conjuncts, nodes, substitute
-from ..logic.lie import NotDifferentiable, from_sympy
+from ..frontend.walk import conj, conjuncts, constant_value, nodes, substitute, term_symbols
+from ..logic.lie import NotDifferentiable, lie_derivative, to_ir, to_rat
 from . import rigorous
 from .closedform import TIME, exact_closed_form, inputs_of
-from .rigorous import Interval, NotRigorous, NotSimulable, rcmp, rformula, rsympy
+from .rigorous import Interval, NotRigorous, NotSimulable, rcmp, rformula, rterm
 
 MAX_ITERATIONS = 100_000     # a loop count beyond this is no run a proposer meant
 MAX_PIECES = 4000            # interval pieces to show an exponential flow's domain
@@ -281,7 +280,7 @@ def _execute(a, env, src: _Decisions, steps, clock, iteration: int, top: bool):
         span = iv.mpf([rigorous.to_interval(lo).a, rigorous.to_interval(hi).b])
         at = {x: before[x] for x, _ in cf.exprs}
         at[TIME.name] = span
-        env.update({x: rsympy(e, at) for x, e in cf.exprs})   # enclosures over [lo, hi]
+        env.update({x: rterm(e, at) for x, e in cf.exprs})   # enclosures over [lo, hi]
         src.root = RootStop(cf, tuple(sorted(before.items())), lo, hi)
         steps.append(FlowStep(iteration=iteration, start_time=clock[0], duration=hi,
                               state=tuple(sorted((k, show_value(v)) for k, v in env.items()))))
@@ -331,7 +330,7 @@ def flow(a: ir.ODE, env: Dict[str, object], tau: Fraction) -> None:
         _domain_intervals(cf, dom, env, tau, left)
     at = dict(base)
     at[TIME.name] = tau
-    new = {x: rsympy(e, at) for x, e in cf.exprs}
+    new = {x: rterm(e, at) for x, e in cf.exprs}
     env.update(new)
 
 
@@ -339,13 +338,15 @@ def _domain_exact(cf, dom, env, tau, left):
     """Polynomial flow, rational start: Z3 decides dom on all of [0, tau]."""
     from ..backends import z3backend       # here: the float simulator imports this module
     r = "r#replay"
-    sub = {sympy.Symbol(x, real=True): sympy.Rational(v.numerator, v.denominator)
-           for x, v in env.items() if isinstance(v, Fraction)}
-    sub[TIME] = sympy.Symbol(r, real=True)
-    try:
-        along = {x: from_sympy(sympy.expand(e.xreplace(sub))) for x, e in cf.exprs}
-    except NotDifferentiable as e:
-        raise Rejected(str(e)) from None
+    sub = {x: ir.Number(v) for x, v in env.items() if isinstance(v, Fraction)}
+    sub[TIME.name] = ir.Var(r)
+    along = {}
+    for x, e in cf.exprs:
+        e = substitute(e, sub)
+        try:                       # expanded: a polynomial in the time
+            along[x] = to_ir(to_rat(e))
+        except NotDifferentiable:
+            along[x] = e
     fixed = {k: ir.Number(v) for k, v in env.items() if isinstance(v, Fraction)}
     fixed.update(along)
     goal = substitute(dom, fixed)
@@ -356,20 +357,35 @@ def _domain_exact(cf, dom, env, tau, left):
         raise left("the flow leaves its domain before the stopping time (Z3)")
 
 
+def _along(cf, n: ir.Cmp) -> ir.Term:
+    """``L - R`` of a comparison along a closed form: a term in the time."""
+    return substitute(ir.BinOp("-", n.left, n.right), dict(cf.exprs))
+
+
+def _time_derivative(g: ir.Term) -> Optional[ir.Term]:
+    """d/dt of a term in the time (exact: lie's rational functions, exp by
+    the chain rule), or None where it is no rational function of the time
+    and its exponentials."""
+    try:
+        return lie_derivative(g, {TIME.name: ir.Number(Fraction(1))})
+    except (NotDifferentiable, ZeroDivisionError):
+        return None
+
+
 def _domain_intervals(cf, dom, env, tau, left):
     """Exponential flow: cover [0, tau] by pieces on each of which the
     domain holds for certain. Each comparison ``L op R`` of the domain
     becomes g(t) = L - R along the closed form; on a piece [a, b] g is
     enclosed both directly and in mean-value form g(a) + [0, b-a]*g'([a, b]),
     which decides a constraint the flow starts on (g(0) = 0, g' >= 0) where
-    the direct enclosure cannot."""
-    subst = {sympy.Symbol(x, real=True): e for x, e in cf.exprs}
+    the direct enclosure cannot. The direct enclosure is always computed
+    (it raises where g divides by an interval around 0), so the mean-value
+    form never speaks for a g undefined on the piece."""
     atoms = {}
     for n in nodes(dom):
         if isinstance(n, ir.Cmp) and id(n) not in atoms:
-            g = sympy.sympify(rigorous.to_sympy(n.left)
-                              - rigorous.to_sympy(n.right)).xreplace(subst)
-            atoms[id(n)] = (n, g, sympy.diff(g, TIME))
+            g = _along(cf, n)
+            atoms[id(n)] = (n, g, _time_derivative(g))
 
     def decide(a: Fraction, b: Fraction):
         t_iv = iv.mpf([rigorous.to_interval(a).a, rigorous.to_interval(b).b])
@@ -378,12 +394,13 @@ def _domain_intervals(cf, dom, env, tau, left):
         width = rigorous.to_interval(b - a)
         signs = {}
         for key, (n, g, dg) in atoms.items():
-            direct = rcmp(n.op, rsympy(g, at_piece), Fraction(0))
-            mvf = rcmp(n.op, rigorous.radd(rsympy(g, at_a),
-                                           rigorous.rmul(iv.mpf([0, width.b]),
-                                                         rsympy(dg, at_piece))),
-                       Fraction(0))
-            signs[key] = direct if direct is not None else mvf
+            direct = rcmp(n.op, rterm(g, at_piece), Fraction(0))
+            if direct is None and dg is not None:
+                direct = rcmp(n.op, rigorous.radd(rterm(g, at_a),
+                                                  rigorous.rmul(iv.mpf([0, width.b]),
+                                                                rterm(dg, at_piece))),
+                              Fraction(0))
+            signs[key] = direct
         return _with_atoms(dom, signs)
 
     todo = [(Fraction(0), tau)]
@@ -489,14 +506,20 @@ def confirm(program: ir.Program, start: Dict[str, object], decisions: Sequence[t
                         violated=violated, initial=initial, run=r)
 
 
-def _continuous(g) -> bool:
-    """Is ``g`` (a sympy term in the time) certainly continuous in it: no
-    division by anything that depends on the time, only exp as a function?"""
-    for p in sympy.preorder_traversal(g):
-        if p.is_Pow and not (p.args[1].is_Integer and (p.args[1] >= 0
-                                                      or not p.args[0].has(TIME))):
-            return False
-        if isinstance(p, sympy.Function) and not isinstance(p, sympy.exp):
+def _continuous(g: ir.Term) -> bool:
+    """Is ``g`` (a term in the time) certainly continuous in it: no division
+    by anything that depends on the time, no power but natural numbers of
+    what does, only exp as a function?"""
+    for n in nodes(g):
+        if isinstance(n, ir.BinOp) and n.op in ("/", "^"):
+            timed = TIME.name in term_symbols(n.right if n.op == "/" else n.left)
+            if n.op == "/" and timed:
+                return False
+            if n.op == "^":
+                k = constant_value(n.right)
+                if k is None or k.denominator != 1 or (k < 0 and timed):
+                    return False
+        if isinstance(n, ir.FuncApp) and n.name != "exp":
             return False
     return True
 
@@ -504,26 +527,23 @@ def _continuous(g) -> bool:
 def _violated_at_crossing(root: RootStop, f: ir.Formula) -> Optional[str]:
     """How ``f`` is certainly false at some instant of ``[root.lo, root.hi]``
     (the intermediate value theorem on one comparison), or None."""
-    subst = {sympy.Symbol(x, real=True): e for x, e in root.form.exprs}
     start = dict(root.start)
     span = iv.mpf([rigorous.to_interval(root.lo).a, rigorous.to_interval(root.hi).b])
     atoms = []
     for n in nodes(f):
         if isinstance(n, ir.Cmp) and all(n is not m for m, _ in atoms):
-            g = sympy.sympify(rigorous.to_sympy(n.left)
-                              - rigorous.to_sympy(n.right)).xreplace(subst)
-            atoms.append((n, g))
+            atoms.append((n, _along(root.form, n)))
 
     def at(t):
         e = dict(start)
         e[TIME.name] = t
         return e
-    over = {id(n): rcmp(n.op, rsympy(g, at(span)), Fraction(0)) for n, g in atoms}
+    over = {id(n): rcmp(n.op, rterm(g, at(span)), Fraction(0)) for n, g in atoms}
     at_zero = {"=": True, "<=": True, ">=": True, "!=": False, "<": False, ">": False}
     for n, g in atoms:
         if not _continuous(g):
             continue
-        a, b = rsympy(g, at(root.lo)), rsympy(g, at(root.hi))
+        a, b = rterm(g, at(root.lo)), rterm(g, at(root.hi))
         crosses = (rcmp("<", a, Fraction(0)) is True and rcmp(">", b, Fraction(0)) is True) \
             or (rcmp(">", a, Fraction(0)) is True and rcmp("<", b, Fraction(0)) is True)
         if not crosses:

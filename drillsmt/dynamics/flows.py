@@ -22,7 +22,9 @@ inputs, giving inf or nan there): it serves float search only, never a
 verdict; a candidate it finds is re-run with the exact closed form.
 
 This module decides nothing: floats live here, the exact solutions in
-``closedform``.
+``closedform`` (IR terms, made sympy here for ``lambdify``). numpy and
+sympy are imported when a float function is first made or run, so that
+importing the module (the simulator does) loads neither.
 """
 
 from __future__ import annotations
@@ -32,23 +34,29 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Callable, Dict, Optional, Tuple
 
-import numpy as np
-import sympy
-
 from .. import caches
 from ..frontend import ir
 from ..frontend.walk import term_symbols
 from ..logic.lie import divisors
 from . import arith
 from .arith import NotSimulable, to_sympy
-from .closedform import TIME, ExactForm, exact_closed_form, inputs_of, kind_of, solve_cases
+from .closedform import ExactForm, exact_closed_form, inputs_of, kind_of, solve_cases, sympy_time
 from .closedform import defined as exact_defined
 
-# lambdify's namespace: the numpy module itself. modules="numpy" means
-# ``from numpy import *``, which in numpy 2 imports every submodule (f2py,
-# testing, ma, random, ...: about 0.15 s on the first call); the printed
-# code and the functions it calls are the same either way
-NUMPY = [np]
+
+def numpy_modules() -> list:
+    """lambdify's namespace: the numpy module itself. modules="numpy" means
+    ``from numpy import *``, which in numpy 2 imports every submodule (f2py,
+    testing, ma, random, ...: about 0.15 s on the first call); the printed
+    code and the functions it calls are the same either way."""
+    import numpy
+    return [numpy]
+
+
+def __getattr__(name):            # ``flows.NUMPY``, made when first asked for
+    if name == "NUMPY":
+        return numpy_modules()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -61,7 +69,8 @@ class ClosedForm:
     kind: str
     fn: Callable                               # (t array, *initial values) -> tuple of arrays
 
-    def at(self, ts, start: Dict[str, float]) -> Dict[str, np.ndarray]:
+    def at(self, ts, start: Dict[str, float]) -> Dict[str, "np.ndarray"]:
+        import numpy as np
         names = [x for x, _ in self.exprs]
         vals = self.fn(np.asarray(ts, dtype=float), *[float(start[x]) for x in names])
         return {x: np.broadcast_to(np.asarray(v, dtype=float), np.shape(ts)).copy()
@@ -80,9 +89,10 @@ def closed_form(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ClosedForm
         return None
     hit = _NUMPY.get(id(exact))
     if hit is None or hit[0] is not exact:
+        import sympy
         xs = [x for x, _ in exact.exprs]
-        fn = sympy.lambdify([TIME] + [sympy.Symbol(x, real=True) for x in xs],
-                            [e for _, e in exact.exprs], modules=NUMPY)
+        fn = sympy.lambdify([sympy_time()] + [sympy.Symbol(x, real=True) for x in xs],
+                            [to_sympy(e) for _, e in exact.exprs], modules=numpy_modules())
         hit = _NUMPY[id(exact)] = (exact, ClosedForm(exact.exprs, exact.kind, fn))
         if len(_NUMPY) > 2000:
             _NUMPY.clear()
@@ -129,7 +139,8 @@ class _Bound:
     def kind(self) -> str:
         return self.form.kind
 
-    def at(self, ts, start: Dict[str, float]) -> Dict[str, np.ndarray]:
+    def at(self, ts, start: Dict[str, float]) -> Dict[str, "np.ndarray"]:
+        import numpy as np
         ts = np.asarray(ts, dtype=float)
         with np.errstate(all="ignore"):
             vals = self.form.fn(ts, *[float(start[x]) for x in self.form.names], *self.args)
@@ -147,15 +158,14 @@ def parametric(ode: ir.ODE) -> Optional[ParametricForm]:
     if hit is None or hit[0] is not ode:
         form = None
         try:
-            field = {x: sympy.sympify(to_sympy(rhs)) for x, rhs in ode.eqs}
             xs = [x for x, _ in ode.eqs]
-            split = solve_cases(field, xs)
+            split = solve_cases({x: rhs for x, rhs in ode.eqs}, xs)
             if split is not None:
                 ins = inputs_of(ode)
                 cases = split[0]
                 kind = kind_of(cases[0].solution)
                 form = ParametricForm(tuple(xs), ins, kind, _case_function(cases, xs, ins))
-        except (NotSimulable, ZeroDivisionError, sympy.SympifyError, TypeError, ValueError):
+        except (NotSimulable, ZeroDivisionError, TypeError, ValueError):
             form = None
         hit = _PARAMETRIC[id(ode)] = (ode, form)
     return hit[1]
@@ -166,13 +176,16 @@ def _case_function(cases, xs, ins) -> Callable:
     (``closedform.solve_cases``): each lane takes the first case, most
     specific first, whose zero conditions hold exactly in floats (c == 0
     for x' = c*x + b), else the general one. Float search only."""
-    args = [TIME] + [sympy.Symbol(x, real=True) for x in xs] + \
+    import numpy as np
+    import sympy
+    NUMPY = numpy_modules()
+    args = [sympy_time()] + [sympy.Symbol(x, real=True) for x in xs] + \
         [sympy.Symbol(n, real=True) for n in ins]
-    general = sympy.lambdify(args, [cases[0].solution[x] for x in xs], modules=NUMPY)
+    general = sympy.lambdify(args, [to_sympy(cases[0].solution[x]) for x in xs], modules=NUMPY)
     special = []
     for c in sorted(cases[1:], key=lambda c: -len(c.zero)):
-        fn = sympy.lambdify(args, [c.solution[x] for x in xs], modules=NUMPY)
-        conds = [sympy.lambdify(args, sympy.Symbol(s_, real=True) - v, modules=NUMPY)
+        fn = sympy.lambdify(args, [to_sympy(c.solution[x]) for x in xs], modules=NUMPY)
+        conds = [sympy.lambdify(args, sympy.Symbol(s_, real=True) - to_sympy(v), modules=NUMPY)
                  for s_, v in c.zero]
         special.append((conds, fn))
     if not special:
@@ -203,13 +216,15 @@ class NumericFlow:
 
     def __init__(self, ode: ir.ODE, values: Dict[str, float], start: Dict[str, float],
                  horizon: float):
+        import numpy as np
+        import sympy
         from scipy.integrate import solve_ivp
 
         self.names = [x for x, _ in ode.eqs]
         sym = [sympy.Symbol(x, real=True) for x in self.names]
         sub = {sympy.Symbol(n, real=True): float(v) for n, v in values.items()}
         exprs = [sympy.sympify(to_sympy(rhs)).subs(sub) for _, rhs in ode.eqs]
-        f = sympy.lambdify([TIME] + sym, exprs, modules=NUMPY)
+        f = sympy.lambdify([sympy_time()] + sym, exprs, modules=numpy_modules())
 
         deadline = time.perf_counter() + NUMERIC_SECONDS
 
@@ -224,7 +239,8 @@ class NumericFlow:
                              rtol=1e-9, atol=1e-12)
         self.end = float(self.sol.t[-1])      # < horizon if the integrator gave up (blow-up)
 
-    def at(self, ts, start=None) -> Dict[str, np.ndarray]:
+    def at(self, ts, start=None) -> Dict[str, "np.ndarray"]:
+        import numpy as np
         ts = np.clip(np.asarray(ts, dtype=float), 0.0, self.end)
         ys = self.sol.sol(ts)
         return {x: np.asarray(ys[i]) for i, x in enumerate(self.names)}

@@ -19,7 +19,6 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Dict, Optional
 
-import sympy
 from mpmath import iv
 
 from ..frontend import ir
@@ -213,44 +212,17 @@ def sentence(f: ir.Formula, seconds: int = SENTENCE_SECONDS) -> Optional[bool]:
     return None
 
 
-def rsympy(e, env: Dict[str, object]):
-    """A sympy expression (a closed-form solution) rigorously."""
-    if e.is_Rational:
-        return Fraction(int(e.p), int(e.q))
-    if e.is_Symbol:
-        if e.name not in env:
-            raise NotRigorous(f"no value for {e.name}")
-        return env[e.name]
-    if e is sympy.E:
-        return rexp(Fraction(1))
-    if e.is_Add:
-        out = Fraction(0)
-        for a in e.args:
-            out = radd(out, rsympy(a, env))
-        return out
-    if e.is_Mul:
-        out = Fraction(1)
-        for a in e.args:
-            out = rmul(out, rsympy(a, env))
-        return out
-    if e.is_Pow:
-        base, ex = e.args
-        if ex.is_Integer:
-            return rpow(rsympy(base, env), int(ex))
-        raise NotRigorous("a power with a non-integer exponent")
-    if isinstance(e, sympy.exp):
-        return rexp(rsympy(e.args[0], env))
-    raise NotRigorous(f"cannot enclose {e.func.__name__}")
-
-
 # -------------------------------------------------------- IR to sympy
-_SYMPY_FUNCS = {"exp": sympy.exp, "sin": sympy.sin, "cos": sympy.cos, "tan": sympy.tan,
-                "abs": sympy.Abs, "min": sympy.Min, "max": sympy.Max}
+_SYMPY_FUNCS = {"exp": "exp", "sin": "sin", "cos": "cos", "tan": "tan", "abs": "Abs",
+                "min": "Min", "max": "Max"}
 
 
 def to_sympy(t: ir.Term):
     """A term as sympy, with the built-in functions as sympy functions (the
-    logic's converter keeps functions opaque; simulation needs their values)."""
+    logic's converter keeps functions opaque; simulation needs their values).
+    sympy is imported here, when called: the rigorous executor itself
+    evaluates IR (``rterm``) and never needs it."""
+    import sympy
     if isinstance(t, ir.Number):
         return sympy.Rational(t.value.numerator, t.value.denominator)
     if isinstance(t, ir.Var):
@@ -262,7 +234,7 @@ def to_sympy(t: ir.Term):
         return {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b,
                 "/": lambda: a / b, "^": lambda: a ** b}[t.op]()
     if isinstance(t, ir.FuncApp) and t.name in _SYMPY_FUNCS:
-        return _SYMPY_FUNCS[t.name](*[to_sympy(a) for a in t.args])
+        return getattr(sympy, _SYMPY_FUNCS[t.name])(*[to_sympy(a) for a in t.args])
     raise NotSimulable(f"cannot simulate {type(t).__name__} {getattr(t, 'name', '')}".rstrip())
 
 

@@ -9,7 +9,7 @@ flow's exact closed form from an exact start, and intervals ``[lo, hi]``
 with rational ends that isolate its zeros:
 
 - polynomial flows from a rational start: g is a polynomial in t with
-  rational coefficients; sympy isolates its real roots exactly
+  rational coefficients; sympy (imported here only then) isolates its real roots exactly
   (``Poly.intervals``, refined to a narrow width); a rational root is
   proposed as a stopping time of its own;
 - exponential flows: g is enclosed with mpmath intervals on a rational
@@ -27,13 +27,11 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Dict, List
 
-import sympy
-
 from ..frontend import ir
-from ..frontend.walk import nodes
-from . import rigorous
+from ..frontend.walk import nodes, substitute
+from ..logic.lie import NotDifferentiable, to_rat
 from .closedform import TIME
-from .rigorous import NotRigorous, NotSimulable, rcmp, rsympy
+from .rigorous import NotRigorous, NotSimulable, rcmp, rterm
 
 GRID = 64              # grid points on an exponential flow's interval
 BISECTIONS = 48        # halvings of a sign change's interval
@@ -41,40 +39,42 @@ MAX_PROPOSALS = 8      # per flow and goal
 
 
 def _along(form, f: ir.Formula):
-    """(comparison, g(t)) for each = / != comparison of ``f`` along ``form``."""
-    subst = {sympy.Symbol(x, real=True): e for x, e in form.exprs}
+    """(comparison, g(t)) for each = / != comparison of ``f`` along ``form``
+    (IR terms in the time)."""
+    subst = dict(form.exprs)
     out = []
     for n in nodes(f):
         if isinstance(n, ir.Cmp) and n.op in ("=", "!="):
-            try:
-                g = sympy.sympify(rigorous.to_sympy(n.left)
-                                  - rigorous.to_sympy(n.right)).xreplace(subst)
-            except (NotSimulable, TypeError, ValueError):
-                continue
-            out.append((n, g))
+            out.append((n, substitute(ir.BinOp("-", n.left, n.right), subst)))
     return out
 
 
 def _rational(q) -> Fraction:
+    import sympy
     q = sympy.Rational(q)
     return Fraction(int(q.p), int(q.q))
 
 
 def _polynomial(g, start: Dict[str, object], horizon: Fraction) -> List[tuple]:
-    sub = {sympy.Symbol(k, real=True): sympy.Rational(v.numerator, v.denominator)
-           for k, v in start.items() if isinstance(v, Fraction)}
-    e = sympy.expand(g.xreplace(sub))
-    if e.free_symbols - {TIME} or e.has(sympy.exp):
-        return []
+    sub = {k: ir.Number(v) for k, v in start.items() if isinstance(v, Fraction)}
     try:
-        p = sympy.Poly(e, TIME, domain="QQ")
+        r = to_rat(substitute(g, sub))
+    except NotDifferentiable:
+        return []
+    if r.den or r.symbols() - {TIME.name} or r.num.degree(TIME.name) < 1:
+        return []
+    import sympy
+    t = sympy.Symbol(TIME.name, real=True)
+    eps = max(Fraction(1, 10 ** 12), horizon / 10 ** 12)
+    try:
+        p = sympy.Poly.from_dict({(m[0][1] if m else 0,): sympy.Rational(c.numerator,
+                                                                         c.denominator)
+                                  for m, c in r.num.terms.items()}, t, domain="QQ")
+        found = p.intervals(eps=sympy.Rational(eps.numerator, eps.denominator))
     except (sympy.PolynomialError, sympy.CoercionFailed):
         return []
-    if p.degree() < 1:
-        return []
-    eps = max(Fraction(1, 10 ** 12), horizon / 10 ** 12)
     out = []
-    for (a, b), _mult in p.intervals(eps=sympy.Rational(eps.numerator, eps.denominator)):
+    for (a, b), _mult in found:
         lo, hi = _rational(a), _rational(b)
         if hi < 0 or lo > horizon:
             continue
@@ -88,7 +88,7 @@ def _polynomial(g, start: Dict[str, object], horizon: Fraction) -> List[tuple]:
 def _sign(g, start, t: Fraction):
     env = dict(start)
     env[TIME.name] = t
-    v = rsympy(g, env)
+    v = rterm(g, env)
     if rcmp(">", v, Fraction(0)) is True:
         return 1
     if rcmp("<", v, Fraction(0)) is True:
@@ -137,7 +137,7 @@ def crossings(form, start: Dict[str, object], f: ir.Formula, horizon: Fraction) 
             else:
                 found = _bisected(g, start, horizon)
         except (NotRigorous, NotSimulable, ZeroDivisionError, OverflowError, ValueError,
-                TypeError, sympy.PolynomialError):
+                TypeError, ArithmeticError):
             found = []
         for d in found:
             if d not in out:

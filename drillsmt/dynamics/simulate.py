@@ -22,7 +22,8 @@ trace records every state with its time, and whether the loop body could
 end there (every state along an ODE that is the body's last statement is
 such a state, since the ODE may stop at any time).
 
-This module decides nothing; it never calls a solver.
+This module decides nothing; it never calls a solver. numpy is imported
+where a flow is sampled: a discrete run (exact values) needs none.
 """
 
 from __future__ import annotations
@@ -31,8 +32,6 @@ import random
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Dict, Iterable, List, Optional, Tuple
-
-import numpy as np
 
 from ..frontend import ir, printer
 from . import arith
@@ -80,6 +79,7 @@ class Trace:
     message: str = ""
 
     def series(self, name: str) -> Tuple[np.ndarray, np.ndarray]:
+        import numpy as np
         ts = [p.time for p in self.points if name in dict(p.state)]
         vs = [float(dict(p.state)[name]) for p in self.points if name in dict(p.state)]
         return np.array(ts), np.array(vs)
@@ -265,6 +265,7 @@ def _refine(holds, lo: float, hi: float):
     """Narrow [lo, hi], ``holds`` true at lo and false at hi, to the first
     change: 64-fold per round, vectorised, to float resolution in 9 rounds
     where bisection needs 60 calls."""
+    import numpy as np
     for _ in range(9):
         if not hi > lo or np.nextafter(lo, hi) >= hi:
             break
@@ -287,6 +288,7 @@ def _atoms(f: ir.Formula):
 
 
 def _slack(c: ir.Cmp, env):
+    import numpy as np
     a, b = fterm(c.left, env), fterm(c.right, env)
     return np.asarray(b - a if c.op in ("<", "<=") else a - b, dtype=float)
 
@@ -296,6 +298,7 @@ def _minima(slack, ts) -> List[float]:
     ``ts``, each refined by zooming in on a vectorised grid (three rounds of
     33 points: about 1e-4 of a sample spacing, in 3 calls rather than the
     30 of a scalar minimiser)."""
+    import numpy as np
     with np.errstate(all="ignore"):
         s = np.broadcast_to(slack(ts), np.shape(ts))
     if len(ts) < 3 or not np.isfinite(s).all():
@@ -321,6 +324,7 @@ def _minima(slack, ts) -> List[float]:
 def _first_dip(inside, slacks, ts):
     """The first (inside sample, outside time) pair where some slack dips
     below the domain between samples that are all inside, or None."""
+    import numpy as np
     best = None
     for slack in slacks:
         for t in _minima(slack, ts):
@@ -397,6 +401,7 @@ class Simulator:
                      decided=len(run.decisions))
 
     def _flow(self, a: ir.ODE, run: _Run, duration, last: bool) -> Optional[_Run]:
+        import numpy as np
         env = run.env
         xs = [x for x, _ in a.eqs]
         dom = a.domain if a.domain is not None else ir.TrueF()

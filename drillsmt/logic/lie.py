@@ -191,6 +191,18 @@ def _lie(e: Rat, field: _Field) -> Rat:
     return total
 
 
+def function_symbol(app: ir.FuncApp) -> str:
+    """The symbol ("fn#k") ``to_rat`` gives ``app``, a function (exp, sin,
+    cos) of an evolving term: ``to_ir`` turns it back into ``app``."""
+    return "fn#" + _key(app)
+
+
+def rat_derivative(r: Rat, field: Dict[str, ir.Term]) -> Rat:
+    """The Lie derivative of a rational function along ``field`` (its
+    "fn#k" symbols by the chain rule): ``lie_derivative`` without the IR."""
+    return _lie(r, _Field(field))
+
+
 def lie_derivative(t: ir.Term, field: Dict[str, ir.Term]) -> ir.Term:
     """Sum over x of d t/d x * f_x, with ``field`` mapping each evolving symbol
     to its right-hand side (already in terms of the evolving symbols)."""
@@ -245,6 +257,10 @@ def from_sympy(e) -> ir.Term:
         if name.startswith("app#"):
             return _APPS[name[len("app#"):]]
         return ir.Var(name)
+    if e is sympy.E:
+        return ir.FuncApp("exp", (ir.Number(Fraction(1)),))
+    if isinstance(e, sympy.exp):          # closed forms of flows (dynamics.closedform)
+        return ir.FuncApp("exp", (from_sympy(e.args[0]),))
     if e.is_Add:
         terms = [from_sympy(a) for a in sympy.Add.make_args(e)]
         out = terms[0]
