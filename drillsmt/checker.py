@@ -254,7 +254,13 @@ def check_model(file: str, text: str, archive: ir.Archive, name: str, model,
     bounded = _once(lambda: _bounded(model, options.within_budget())
                     if options.left() != 0 else (None, f"bmc: not run ({BUDGET})")) \
         if options.bmc_depth > 0 else None
+    confirmed: Dict[int, Tuple[bool, str]] = {}
+    # A solver's countermodel that the exact re-check confirms as a real run
+    # refutes the entry (``_decide`` returns on it before anything else):
+    # neither bounded model checking nor synthesis can change that verdict,
+    # so neither is run (BMC alone costs its imports, about half a second)
     if not ok and options.synthesis and options.left() != 0 \
+            and not _confirmed_refutation(results, confirmed) \
             and not (bounded and bounded()[0] is not None):
         # Untrusted proposals, each re-proved by the rules; on failure the
         # entry is decided on the goals as written. Bounded model checking
@@ -265,7 +271,7 @@ def check_model(file: str, text: str, archive: ir.Archive, name: str, model,
         if found is not None:
             generator, results, notes = found
     decided = _decide(file, name, results, notes, time.perf_counter() - t0, model.names,
-                      model.constants, options.within_budget(), bounded)
+                      model.constants, options.within_budget(), bounded, confirmed)
     if decided.verdict in (Verdict.UNPROVED, Verdict.UNKNOWN) and options.left() == 0:
         # --max-seconds cut a phase short (synthesis, BMC, search, replays):
         # not decided, whatever the phases that ran said
@@ -639,7 +645,11 @@ MAX_REPLAYS = 6        # invalid obligations replayed per entry, in order
 
 def _decide(file: str, name: str, results: List[ObligationResult], notes: List[str],
             seconds: float, source_names=frozenset(), constants=frozenset(),
-            options: opts.Options = opts.DEFAULT, bounded=None) -> EntryResult:
+            options: opts.Options = opts.DEFAULT, bounded=None,
+            confirmed: Optional[Dict[int, Tuple[bool, str]]] = None) -> EntryResult:
+    """The entry's verdict from its obligations' results. ``confirmed``:
+    the exact re-checks (``confirm``) already made, by the result's id."""
+    confirmed = {} if confirmed is None else confirmed
     counts: Dict[str, int] = {}
     for n in notes:
         counts[n] = counts.get(n, 0) + 1
@@ -653,8 +663,6 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                                    f"{c.obligation.branch}: {c.reason}",
                            obligations=tuple(results), counterexample=None, notes=tuple(notes))
     live = [r for r in results if r.used]
-    # An AnyOf that failed keeps every option's results as "used": the
-    # verdict then looks at all of them.
     bad = [r for r in live if r.status in ("invalid", "failed")]
     unknown = [r for r in live if r.status == "unknown"]
     replays = {}
@@ -679,13 +687,9 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
                               violated=rep.violated if rep else "",
                               final=rep.final if rep else ())
 
-    # the barrier rule's models come last: a state on an atom's boundary
-    # where its derivative condition fails is seldom a run's start, and
-    # MAX_REPLAYS (and the search after them) would spend itself on them
-    invalid = sorted((r for r in bad if r.status == "invalid"),
-                     key=lambda r: r.obligation.rule == "barrier")
+    invalid = _invalid(results)
     for r in invalid:
-        genuine, why = confirm(r)
+        genuine, why = _confirm_once(r, confirmed)
         if genuine:
             rep = _replay(r, constants, explain, budget)
             if rep is None or rep.classification != "genuine counterexample":
@@ -747,7 +751,7 @@ def _decide(file: str, name: str, results: List[ObligationResult], notes: List[s
         first = next((r for r in bad if r.status == "invalid"), bad[0])
         cex = None
         if first.status == "invalid":
-            _, why = confirm(first)
+            _, why = _confirm_once(first, confirmed)
             cex = cex_of(first, False, why)
         what = first.reason or ("invalid" if first.status == "invalid" else "failed")
         return EntryResult(file=file, entry=name, verdict=Verdict.UNPROVED, seconds=seconds,
@@ -938,6 +942,33 @@ def _initial(model, source_names) -> tuple:
     # symbols named in the source are the initial state; the others are
     # values the run chose (x := *, durations) or later versions of variables
     return tuple(n for n, _ in model if n in source_names)
+
+
+def _invalid(results: List[ObligationResult]) -> List[ObligationResult]:
+    """The used results that are invalid, in the order ``_decide`` tries
+    them. An AnyOf that failed keeps every option's results as "used": the
+    verdict then looks at all of them. The barrier rule's models come last:
+    a state on an atom's boundary where its derivative condition fails is
+    seldom a run's start, and MAX_REPLAYS (and the search after them) would
+    spend itself on them."""
+    return sorted((r for r in results if r.used and r.status == "invalid"),
+                  key=lambda r: r.obligation.rule == "barrier")
+
+
+def _confirm_once(r: ObligationResult, confirmed: Dict[int, Tuple[bool, str]]):
+    """``confirm(r)``, remembered in ``confirmed`` (by the result's id; the
+    caller keeps the results alive): the check before bounded model
+    checking and ``_decide`` ask it of the same results."""
+    if id(r) not in confirmed:
+        confirmed[id(r)] = confirm(r)
+    return confirmed[id(r)]
+
+
+def _confirmed_refutation(results: List[ObligationResult],
+                          confirmed: Dict[int, Tuple[bool, str]]) -> bool:
+    """Does ``_decide`` refute on these results by its first test, an
+    invalid obligation whose model the exact re-check confirms?"""
+    return any(_confirm_once(r, confirmed)[0] for r in _invalid(results))
 
 
 def confirm(r: ObligationResult) -> Tuple[bool, str]:

@@ -132,3 +132,27 @@ def test_a_stuck_batch_parse_loses_one_query_not_the_batch(monkeypatch):
     assert out[0].status == "unknown" and out[0].reason == "timeout"
     assert [r.status for r in out[1:]] == ["valid"] * 3
     assert pool.stops == 1 and wall < 0.3 + worker.GRACE + 2, wall
+
+
+def test_a_confirmed_countermodel_refutes_without_bmc_or_synthesis(monkeypatch):
+    """An invalid obligation whose model the exact re-check confirms decides
+    the entry (``_decide`` returns on it first): bounded model checking and
+    synthesis, which cannot change that, are not run; the verdict and the
+    message are those of a run that does run them."""
+    from conftest import problem
+    from drillsmt import checker, options
+    text = problem("Real x; Real y;",
+                   "x >= 0 -> [y := *; ?y > 0; x := x - y;] x >= 0")
+    before = checker.check_text(text, "t.kyx", options=options.Options(timeout=10, synthesis=True))[0]
+    calls = []
+    monkeypatch.setattr(checker, "_bounded", lambda *a: calls.append("bmc") or (None, ""))
+    monkeypatch.setattr(checker, "_synthesise", lambda *a: calls.append("synthesis"))
+    after = checker.check_text(text, "t.kyx", options=options.Options(timeout=10, synthesis=True))[0]
+    assert after.verdict == before.verdict == checker.Verdict.REFUTED
+    assert after.message == before.message and after.counterexample.genuine
+    assert calls == []
+    # an entry that is not refuted so still gets both (here: not proved,
+    # and its model is no run, as the invariant is too weak)
+    weak = problem("Real x;", "x >= 1 -> [{x := x + 1;}*@invariant(x >= 0)] x >= 1")
+    checker.check_text(weak, "t.kyx", options=options.Options(timeout=10, synthesis=True))
+    assert "bmc" in calls and "synthesis" in calls
