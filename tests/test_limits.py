@@ -182,24 +182,3 @@ def test_portfolio_keeps_the_answers_of_the_others_when_one_overruns(monkeypatch
     assert out[1].status == "valid" and pool.stops == 0
     assert last[0].status == again[0].status == "valid"
     assert wall < 0.5 + worker.GRACE, wall
-
-
-def test_a_counterexample_depends_on_its_query_not_on_what_else_is_checked():
-    """Z3's model search follows the terms' ids, which in one shared context
-    depend on every formula parsed before: the converse of model 5 got one
-    counterexample checked alone and another checked after its file's other
-    entries (or with -j 2). The model is now searched in a context holding
-    the query alone."""
-    path = str(ENCODINGS / "5-exact-drift.kyx")
-    converse = "Dental drill 5 converse: the exact-drift guard does not imply the paper's check"
-
-    def counterexample(*argv):
-        p = run(["check", path, "--json", *argv], timeout=120)
-        doc = json.loads(p.stdout)
-        [r] = [r for r in doc["results"] if r["entry"] == converse]
-        assert r["verdict"] == "refuted", r["message"]
-        return r["counterexample"]["state"], r["counterexample"]["initial"]
-
-    alone = counterexample("--entry", converse, "-j", "1")
-    assert counterexample("-j", "1") == alone
-    assert counterexample("-j", "2") == alone

@@ -56,8 +56,7 @@ VERSION = z3.get_version_string()
 # gets a chance with _MODEL.
 _PROVE = z3.Then("simplify", "propagate-values", "solve-eqs", "purify-arith", "tseitin-cnf",
                  "nlsat")
-_MODEL_STEPS = ("simplify", "propagate-values", "solve-eqs", "qfnra-nlsat")
-_MODEL = z3.Then(*_MODEL_STEPS)
+_MODEL = z3.Then("simplify", "propagate-values", "solve-eqs", "qfnra-nlsat")
 
 
 # the result types are the vocabulary's (``drillsmt.results``); named here
@@ -215,7 +214,7 @@ def check_valid(hypotheses, goal: ir.Formula, timeout_s: float = 10.0,
     """Is ``/\\ hypotheses -> goal`` valid over the reals, every divisor
     non-zero?"""
     q = (session or Session()).query(hypotheses, goal)
-    return q if isinstance(q, SolverResult) else solve(q, timeout_s, isolated=False)
+    return q if isinstance(q, SolverResult) else solve(q, timeout_s)
 
 
 def contradictory(hypotheses, timeout_s: float, session: Session) -> Tuple[bool, float]:
@@ -267,16 +266,7 @@ def _assertions(hs, goal, dropped=()):
     return plain + [_or([core] + [z for _, z in zeros])], zeros
 
 
-def solve(q: Query, timeout_s: float, isolated: bool = True) -> SolverResult:
-    """Is the query valid (every divisor non-zero)? ``isolated``: a
-    countermodel is searched in a context holding this query alone, so that
-    it depends on the query only (the obligations' counterexamples, the same
-    whether an entry is checked alone or among others, in one worker or
-    two). ``check_valid``, the in-process entry of the searches (bounded
-    model checking's refinement rounds, the composite checker, the domain
-    checks of a confirmation), asks in the shared context: its many larger
-    queries would pay a context each (about 2 ms and the translation), and
-    what it reports of a model is a run, re-executed exactly."""
+def solve(q: Query, timeout_s: float) -> SolverResult:
     t0 = time.perf_counter()
     hs, g = list(q.hypotheses), q.goal
     texts = hs + [g]
@@ -292,21 +282,9 @@ def solve(q: Query, timeout_s: float, isolated: bool = True) -> SolverResult:
     s = _solver(quantified, uninterpreted, timeout_s / 2 if plain else timeout_s, _PROVE)
     _add(s, assertions)
     r = s.check()
-    ctx = None
-    if r != z3.unsat and plain:
+    if r == z3.unknown and plain:
         remaining = timeout_s - (time.perf_counter() - t0)
-        if remaining > 0 and isolated:
-            # nlsat's variable order follows the terms' ids, which in the
-            # shared context depend on every formula parsed before (the other
-            # entries of the run, the other half of a batch with -j 2)
-            ctx = z3.Context()
-            assertions = [a.translate(ctx) for a in assertions]
-            zeros = [(shown, z.translate(ctx)) for shown, z in zeros]
-            s = z3.Then(*_MODEL_STEPS, ctx=ctx).solver()
-            s.set("timeout", max(1, int(remaining * 1000)))
-            _add(s, assertions)
-            r = s.check()
-        elif remaining > 0 and r == z3.unknown:
+        if remaining > 0:
             s = _solver(quantified, uninterpreted, remaining, _MODEL)
             _add(s, assertions)
             r = s.check()
@@ -315,7 +293,7 @@ def solve(q: Query, timeout_s: float, isolated: bool = True) -> SolverResult:
     if r == z3.unsat:
         return _result(Status.VALID, time.perf_counter() - t0)
     m = s.model()
-    values = _model_values(m, texts, ctx)
+    values = _model_values(m, texts)
     zero = [shown for shown, eq in zeros if z3.is_true(m.eval(eq, model_completion=True))]
     seconds = time.perf_counter() - t0
     if zero:
@@ -327,7 +305,7 @@ def solve(q: Query, timeout_s: float, isolated: bool = True) -> SolverResult:
         remaining = timeout_s - seconds
         if len(kept) < len(hs) and not any(shown in zero for shown, _ in g.divisors) \
                 and remaining > 0:
-            r = solve(Query(tuple(kept), g), remaining, isolated)
+            r = solve(Query(tuple(kept), g), remaining)
             if r.status == Status.VALID:
                 return _result(Status.VALID, time.perf_counter() - t0)
         # The countermodel divides by zero: a missing side condition, not a
@@ -403,17 +381,11 @@ def _const(name: str) -> z3.ArithRef:
     return c
 
 
-def _model_values(m: z3.ModelRef, texts, ctx=None) -> Tuple[Tuple[str, "Value"], ...]:
-    """The model's value of every constant of ``texts``; ``ctx``: the
-    model's context where it is not the shared one."""
+def _model_values(m: z3.ModelRef, texts) -> Tuple[Tuple[str, "Value"], ...]:
     names = set()
     for t in texts:
         names |= t.consts
-    if ctx is None:
-        return tuple((name, _value(m.eval(_const(name), model_completion=True)))
-                     for name in sorted(names))
-    return tuple((name, _value(m.eval(z3.Real(smtlib.symbol(name).strip("|"), ctx),
-                                      model_completion=True)))
+    return tuple((name, _value(m.eval(_const(name), model_completion=True)))
                  for name in sorted(names))
 
 
