@@ -614,3 +614,32 @@ def test_seeded_model_simulation_is_deterministic():
 
 # The rigorous executor itself (strict decisions, durations, domains) is
 # tested in tests/test_execute.py.
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")     # numpy's own overflow warnings
+def test_plain_floats_are_computed_as_numpy_computes_them():
+    """arith evaluates plain Python floats without numpy (a replay of one
+    state): the same values as numpy's float64 for the operations and the
+    edge cases numpy defines (x/0, 0/0, a negative base to a fractional
+    power, overflow, nan in comparisons), and the same truth values."""
+    import math
+    vals = [0.0, -0.0, 1.0, -1.0, 2.5, -2.5, 0.5, 3.0, -3.0, 1e308, -1e308, 1e200,
+            math.inf, -math.inf, math.nan]
+    ops = {"x+y": np.add, "x-y": np.subtract, "x*y": np.multiply, "x/y": np.divide,
+           "x^y": np.power}
+    for text, ref in ops.items():
+        t = parse_program(f"x := {text};").term
+        for a in vals:
+            for b in vals:
+                got = arith.fterm(t, {"x": a, "y": b})
+                with np.errstate(all="ignore"):
+                    want = ref(np.float64(a), np.float64(b))
+                assert type(got) is float and (got == want or (got != got and want != want)), \
+                    (text, a, b, got, want)
+    f = parse_formula("x <= y & !(x = y) | (x > 2*y -> x != y) | x >= y/3")
+    for a in vals:
+        for b in vals:
+            for tol in (0.0, 1e-12, -1e-9):
+                got = arith.fformula(f, {"x": a, "y": b}, tol)
+                want = arith.fformula(f, {"x": np.float64(a), "y": np.float64(b)}, tol)
+                assert type(got) is bool and got == bool(want), (a, b, tol)

@@ -501,7 +501,7 @@ def _solve_sympy(field: Dict[str, ir.Term], xs: List[str], symbolic: bool
     if solved is None:
         return None
     try:
-        return {x: lie.from_sympy(solved[x]) for x in xs}
+        return {x: lie.from_sympy(solved[x], exp=True) for x in xs}
     except NotDifferentiable:
         return None
 

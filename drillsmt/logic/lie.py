@@ -246,7 +246,10 @@ def _reads(t: ir.Term, evolving: frozenset) -> bool:
     return bool(term_symbols(t) & evolving)
 
 
-def from_sympy(e) -> ir.Term:
+def from_sympy(e, exp: bool = False) -> ir.Term:
+    """The IR of a sympy expression of rationals, symbols, + * and integer
+    powers; ``exp``: also ``exp(...)`` and ``E`` (the closed forms of
+    flows, ``dynamics.closedform``), which elsewhere are refused."""
     import sympy
     if not e.is_finite and e.is_number:      # zoo, oo, nan: a division by zero
         raise NotDifferentiable(f"the expression is undefined ({e})")
@@ -257,12 +260,12 @@ def from_sympy(e) -> ir.Term:
         if name.startswith("app#"):
             return _APPS[name[len("app#"):]]
         return ir.Var(name)
-    if e is sympy.E:
+    if exp and e is sympy.E:
         return ir.FuncApp("exp", (ir.Number(Fraction(1)),))
-    if isinstance(e, sympy.exp):          # closed forms of flows (dynamics.closedform)
-        return ir.FuncApp("exp", (from_sympy(e.args[0]),))
+    if exp and isinstance(e, sympy.exp):
+        return ir.FuncApp("exp", (from_sympy(e.args[0], exp),))
     if e.is_Add:
-        terms = [from_sympy(a) for a in sympy.Add.make_args(e)]
+        terms = [from_sympy(a, exp) for a in sympy.Add.make_args(e)]
         out = terms[0]
         for t in terms[1:]:
             out = ir.BinOp("+", out, t)
@@ -271,13 +274,13 @@ def from_sympy(e) -> ir.Term:
         num, den = [], []
         for f in sympy.Mul.make_args(e):
             if f.is_Pow and f.exp.is_Integer and f.exp < 0:
-                den.append(from_sympy(f.base ** (-f.exp)))
+                den.append(from_sympy(f.base ** (-f.exp), exp))
             elif f.is_Rational and f.q != 1:
                 if f.p != 1:
                     num.append(ir.Number(Fraction(int(f.p))))
                 den.append(ir.Number(Fraction(int(f.q))))
             else:
-                num.append(from_sympy(f))
+                num.append(from_sympy(f, exp))
         out = num[0] if num else ir.Number(Fraction(1))
         for t in num[1:]:
             out = ir.BinOp("*", out, t)
@@ -286,8 +289,8 @@ def from_sympy(e) -> ir.Term:
         return out
     if e.is_Pow and e.exp.is_Integer:
         if e.exp < 0:
-            return ir.BinOp("/", ir.Number(Fraction(1)), from_sympy(e.base ** (-e.exp)))
-        return ir.BinOp("^", from_sympy(e.base), ir.Number(Fraction(int(e.exp))))
+            return ir.BinOp("/", ir.Number(Fraction(1)), from_sympy(e.base ** (-e.exp), exp))
+        return ir.BinOp("^", from_sympy(e.base, exp), ir.Number(Fraction(int(e.exp))))
     raise NotDifferentiable(f"cannot translate {e} back")
 
 
