@@ -21,6 +21,7 @@ from drillsmt.dynamics.closedform import (TIME_NAME, integral_exp_poly, solve_ca
 from drillsmt.dynamics.rigorous import to_sympy
 from drillsmt.frontend import ir
 from drillsmt.frontend.parser import parse_term
+from drillsmt.frontend.walk import substitute
 
 TIME = sympy.Symbol(TIME_NAME, real=True)
 S = sympy.Symbol("s#", real=True)
@@ -95,7 +96,6 @@ def test_a_symbolic_rate_splits_at_its_zero():
     assert [str(to_sympy(d)) for d in cases[0].nonzero] == ["3*c - 2"]
     for cs in cases:
         sub = {s: v for s, v in cs.zero}
-        from drillsmt.frontend.walk import substitute
         assert _solves({v: substitute(e, sub) for v, e in _field(x="y", y="(3*c - 2)*y + 1")
                         .items()}, cs.solution)
     # not affine in a symbol: left open (runs there are outside the cases)
@@ -294,7 +294,7 @@ def test_the_exact_solver_agrees_with_sympy_on_the_corpus():
     from conftest import corpus_files
     from drillsmt.frontend.elaborate import elaborate
     from drillsmt.frontend.parser import parse_archive
-    from drillsmt.frontend.walk import nodes, substitute, term_symbols
+    from drillsmt.frontend.walk import nodes, term_symbols
     fields = {}
     for f in corpus_files():
         text = f.read_text()

@@ -52,7 +52,7 @@ from fractions import Fraction
 from typing import Dict, List, Optional, Tuple
 
 from .. import caches
-from ..frontend import ir
+from ..frontend import ir, printer
 from ..frontend.walk import constant_value, nodes, substitute, term_symbols
 from ..logic import lie
 from ..logic.lie import NotDifferentiable, divisors, to_ir, to_rat
@@ -191,7 +191,6 @@ def parameter_divisors(solved: Dict[str, ir.Term]) -> Tuple[ir.Term, ...]:
                     if p not in factors:
                         factors.append(p)
     out = [to_ir(Rat(p)) for p in factors] + others
-    from ..frontend import printer
     return tuple(sorted(out, key=printer.term))
 
 
