@@ -129,9 +129,15 @@ def _solve(ode: ir.ODE, values: Dict[str, Fraction]) -> Optional[ExactForm]:
     fixed = {n: ir.Number(v) for n, v in values.items()}
     field = {x: substitute(rhs, fixed) for x, rhs in ode.eqs}
     xs = [x for x, _ in ode.eqs]
+    # again with the inputs substituted: ``x^c`` divides by x only once c is
+    # -2 (its closed form y + 1/x - 1/(x + t) would cross the pole at x = 0)
+    if not defined(ir.ODE(tuple(field.items()), ode.domain), {}):
+        return None
     solved = solve_triangular(field, xs, False)
     if solved is None:
         return None
+    if any(TIME_NAME in term_symbols(d) for e in solved.values() for d in divisors(e)):
+        return None        # a pole in the time could lie inside the flow
     return ExactForm(tuple((x, solved[x]) for x in xs), kind_of(solved))
 
 
