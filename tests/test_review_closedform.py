@@ -8,8 +8,9 @@ from fractions import Fraction
 
 from conftest import problem
 from drillsmt.checker import check_text
-from drillsmt.dynamics import closedform
+from drillsmt.dynamics import closedform, execute
 from drillsmt.frontend import ir
+from drillsmt.frontend.parser import parse_formula, parse_program
 from drillsmt.options import Options
 from drillsmt.verdict import Verdict
 
@@ -38,3 +39,37 @@ def test_no_refutation_through_a_pole_of_the_field():
                    "x = -1 & y = 0 & c = -2 -> [{x' = 1, y' = x^c}] y >= 0")
     [r] = check_text(text, options=Options(timeout=5, search=0))
     assert r.verdict != Verdict.REFUTED
+
+
+def test_a_flow_from_a_state_without_its_variable_is_rejected_not_a_crash():
+    # a proposer's start without x: the executor said KeyError (a traceback
+    # out of ``confirm``, which promises never to raise for a bad run)
+    for prog in ("{x' = 1}", "{x' = -x}"):
+        c = execute.confirm(parse_program(prog), {}, [("ode", Fraction(1))],
+                            reaches=parse_formula("x >= 0"))
+        assert not c.ok and "no value for x" in c.why
+
+
+def test_a_domain_that_dips_out_and_back_is_no_run_on_either_path():
+    # x(t) = t - 2 + 2e^-t from x = 0, y = -2 (exponential): its minimum
+    # ln 2 - 1 ~ -0.307 is below -1/10, and x(3) ~ 1.1; x = -t + t^2/2
+    # (polynomial) dips to -1/2 below -1/4 and x(3) = 3/2
+    for prog, start in (("{x' = y + 1, y' = -y & x >= -1/10}", {"x": 0, "y": -2}),
+                        ("{x' = v, v' = 1 & x >= -1/4}", {"x": 0, "v": -1})):
+        c = execute.confirm(parse_program(prog), {k: Fraction(v) for k, v in start.items()},
+                            [("ode", Fraction(3))], reaches=parse_formula("x >= 1"))
+        assert not c.ok and c.left_domain is not None
+
+
+def test_a_crossing_stop_needs_a_sign_change_not_a_near_miss():
+    # x(t) = t - 2 + 2e^-t never equals -1/2 (its minimum is ~ -0.307):
+    # no stop in [0, 1] or [1/2, 1] shows x != -1/2 false; x != 0 fails at
+    # the root in [1, 2] (x(1) ~ -0.26, x(2) ~ 0.27)
+    ode = parse_program("{x' = y + 1, y' = -y}")
+    start = {"x": Fraction(0), "y": Fraction(-2)}
+    for lo, hi in ((Fraction(0), Fraction(1)), (Fraction(1, 2), Fraction(1))):
+        c = execute.confirm(ode, dict(start), [("ode-root", lo, hi)],
+                            violates=parse_formula("x != -1/2"))
+        assert not c.ok
+    assert execute.confirm(ode, dict(start), [("ode-root", Fraction(1), Fraction(2))],
+                           violates=parse_formula("x != 0")).ok

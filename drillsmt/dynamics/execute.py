@@ -323,6 +323,9 @@ def flow(a: ir.ODE, env: Dict[str, object], tau: Fraction) -> None:
     if cf is None:
         raise Rejected("the flow has no verified closed form (numeric only)")
     xs = [x for x, _ in cf.exprs]
+    missing = [x for x in xs if x not in env]
+    if missing:
+        raise Rejected(f"no value for {', '.join(missing)} at the start of a flow")
     base = {x: env[x] for x in xs}
     if cf.kind == "polynomial" and all(isinstance(v, Fraction) for v in base.values()):
         _domain_exact(cf, dom, env, tau, left)
