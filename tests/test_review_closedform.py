@@ -73,3 +73,33 @@ def test_a_crossing_stop_needs_a_sign_change_not_a_near_miss():
         assert not c.ok
     assert execute.confirm(ode, dict(start), [("ode-root", Fraction(1), Fraction(2))],
                            violates=parse_formula("x != 0")).ok
+
+
+def _integral_of_power(coeffs, k):
+    """integral_0^1 p(s)^k ds exactly, p given by its coefficients."""
+    out = [Fraction(1)]
+    for _ in range(k):
+        nxt = [Fraction(0)] * (len(out) + len(coeffs) - 1)
+        for i, a in enumerate(out):
+            for j, b in enumerate(coeffs):
+                nxt[i + j] += a * b
+        out = nxt
+    return sum(c / (i + 1) for i, c in enumerate(out))
+
+
+def test_a_closed_form_of_thousands_of_monomials_is_evaluated_not_a_crash():
+    # z' = (x + y + 1)^12 with x = x0 + t, y = y0 + x0 t + t^2/2: z(t) has
+    # over a thousand monomials in x0, y0, t, a chain deeper than Python's
+    # recursion limit (rterm raised RecursionError out of ``confirm``)
+    prog = parse_program("{x' = 1, y' = x, z' = (x + y + 1)^12}")
+    start = {"x": Fraction(0), "y": Fraction(0), "z": Fraction(0)}
+    c = execute.confirm(prog, dict(start), [("ode", Fraction(1))],
+                        violates=parse_formula("z <= 1"))
+    want = _integral_of_power([Fraction(1), Fraction(1), Fraction(1, 2)], 12)
+    assert c.ok and dict(c.final)["z"] == str(want)
+    # with a domain the exact check walks the closed form recursively: the
+    # run is rejected (undecided), never a traceback
+    prog = parse_program("{x' = 1, y' = x, z' = (x + y + 1)^12 & z >= 0}")
+    c = execute.confirm(prog, dict(start), [("ode", Fraction(1))],
+                        violates=parse_formula("z <= 1"))
+    assert c.ok or "too deeply nested" in c.why

@@ -224,6 +224,9 @@ def run(program: ir.Program, start: Dict[str, object], decisions: Sequence[tuple
         _execute(program, env, src, steps, clock, 0, True)
     except (NotRigorous, NotSimulable, ZeroDivisionError, OverflowError) as e:
         raise Rejected(f"not rigorously executable: {e}") from None
+    except RecursionError:
+        # a closed form too deep for the recursive walkers (substitute, to_rat)
+        raise Rejected("not rigorously executable: a term too deeply nested") from None
     if src.queue:
         raise Rejected(f"the decisions do not fit the program: {len(src.queue)} left over")
     return Run(final=tuple(sorted(env.items())), steps=tuple(steps), root=src.root)
@@ -327,7 +330,9 @@ def flow(a: ir.ODE, env: Dict[str, object], tau: Fraction) -> None:
     if missing:
         raise Rejected(f"no value for {', '.join(missing)} at the start of a flow")
     base = {x: env[x] for x in xs}
-    if cf.kind == "polynomial" and all(isinstance(v, Fraction) for v in base.values()):
+    if isinstance(dom, ir.TrueF):
+        pass                         # no domain to show on [0, tau]
+    elif cf.kind == "polynomial" and all(isinstance(v, Fraction) for v in base.values()):
         _domain_exact(cf, dom, env, tau, left)
     else:
         _domain_intervals(cf, dom, env, tau, left)
@@ -479,7 +484,7 @@ def confirm(program: ir.Program, start: Dict[str, object], decisions: Sequence[t
                                 final=final, steps=r.steps, initial=initial, run=r)
         try:
             hit = _violated_at_crossing(r.root, violates)
-        except (NotRigorous, NotSimulable, ZeroDivisionError) as e:
+        except (NotRigorous, NotSimulable, ZeroDivisionError, RecursionError) as e:
             hit = None
             why = f"the goal cannot be decided at the crossing: {e}"
         else:

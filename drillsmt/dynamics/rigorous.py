@@ -128,6 +128,19 @@ def rterm(t: ir.Term, env: Dict[str, object]):
         return env[t.name]
     if isinstance(t, ir.Neg):
         return rsub(Fraction(0), rterm(t.arg, env))
+    if isinstance(t, ir.BinOp) and t.op in ("+", "-"):
+        # a closed form's sum is a left-nested chain of its monomials (lie's
+        # ``to_ir``), thousands deep: walked in a loop, not by recursion,
+        # in the same order (left to right)
+        spine = []
+        while isinstance(t, ir.BinOp) and t.op in ("+", "-"):
+            spine.append(t)
+            t = t.left
+        out = rterm(t, env)
+        for n in reversed(spine):
+            b = rterm(n.right, env)
+            out = radd(out, b) if n.op == "+" else rsub(out, b)
+        return out
     if isinstance(t, ir.BinOp):
         a, b = rterm(t.left, env), rterm(t.right, env)
         if t.op == "+":
