@@ -157,3 +157,20 @@ def test_one_reset_empties_every_memo_table():
     [after] = checker.check_file(model, options=options.Options(bmc_depth=0, search=0))
     assert (after.verdict, after.message) == (before.verdict, before.message)
     assert [o.status for o in after.obligations] == [o.status for o in before.obligations]
+
+
+def test_check_solves_in_two_workers_by_default_on_every_machine(monkeypatch):
+    """The default does not follow the machine's processors: the workers'
+    histories decide which countermodel Z3 finds, and the same command must
+    give the same report everywhere."""
+    from drillsmt.commands import check as check_cmd
+
+    def jobs(argv, cpus=8):
+        monkeypatch.setattr(check_cmd.os, "cpu_count", lambda: cpus)
+        return check_cmd.jobs_of(cli.parser().parse_args(["check", "all", *argv]))
+
+    assert jobs([], 1) == jobs([], 2) == jobs([], 64) == 2
+    # the portfolio and the cross-check start workers of their own per solver
+    assert jobs(["--solver", "portfolio"]) == 1 and jobs(["--cross-check"]) == 1
+    # as given; 0: one per processor
+    assert jobs(["-j", "1"]) == 1 and jobs(["-j", "3"], 1) == 3 and jobs(["-j", "0"], 5) == 5

@@ -66,8 +66,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="judge each entry by the verdict its Description states "
                         "('Expected: refuted.'); implied by 'all'")
     progress.add_argument(c)
-    c.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
-                   help="solve obligations in N worker processes (default 1; 0: one per core)")
+    c.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
+                   help="solve obligations in N worker processes (default 2, or 1 with "
+                        "--solver portfolio or --cross-check, which start workers of their "
+                        "own per solver; 0: one per core)")
     c.add_argument("--search", type=float, default=opts.SEARCH_SECONDS, metavar="SECONDS",
                    help="cap on the falsification search per entry that is not proved "
                         f"(default {opts.SEARCH_SECONDS:g}; 0: no search)")
@@ -103,7 +105,7 @@ def options_of(args, budget: "progress.Budget | None" = None) -> opts.Options:
     return opts.Options(timeout=args.timeout, search=args.search, bmc_depth=args.bmc,
                         explain=args.report is not None, solver=args.solver,
                         cross_check=args.cross_check,
-                        memory_mb=args.memory, jobs=args.jobs or os.cpu_count() or 1,
+                        memory_mb=args.memory, jobs=jobs_of(args),
                         synthesis=not args.no_synthesis,
                         ignore_annotations=args.ignore_annotations,
                         # the float runs are shown only by --json, -v and --report
@@ -112,11 +114,34 @@ def options_of(args, budget: "progress.Budget | None" = None) -> opts.Options:
                         deadline=(budget or progress.Budget(args.max_seconds)).deadline)
 
 
+DEFAULT_JOBS = 2
+
+
+def jobs_of(args) -> int:
+    """The number of solver workers: ``--jobs`` as given (0: one per
+    processor), else ``DEFAULT_JOBS``, the same on every machine. A
+    counterexample is the model Z3 finds, and that depends on what the
+    worker parsed before it (the terms' ids order nlsat's variables): a
+    default taken from the machine's processors would give one machine's
+    run other counterexamples than another's. Two, because ``check
+    all``'s some sixty batches are small and a second worker solves half
+    of each while the first solves the other half: 0.95 s against 1.11 s
+    on 2 idle processors (medians of 7 alternating runs); with the
+    processors busy with other work it gains nothing (4% slower in one run
+    at a load of 2.8). More gain little on batches so small. A portfolio
+    or a cross-check already starts one worker per solver."""
+    if args.jobs is not None:
+        return args.jobs or os.cpu_count() or 1
+    if args.solver == "portfolio" or args.cross_check:
+        return 1
+    return DEFAULT_JOBS
+
+
 def _usage(args):
     """The first usage error of the arguments, or None."""
     if args.timeout <= 0:
         return "--timeout must be positive"
-    if args.jobs < 0:
+    if args.jobs is not None and args.jobs < 0:
         return "--jobs must be 0 or more"
     if args.search < 0:
         return "--search must be 0 or more"
