@@ -91,7 +91,7 @@ class _Asker:
         return any(len(u) <= n and all(a is b or a == b for a, b in zip(u, hyps))
                    for u in self.unsat)
 
-    def prefetch(self, questions) -> None:
+    def prefetch(self, questions, later: bool = False) -> None:
         """Ask ``questions`` (tuples of facts) in one batch of the solver
         processes, before ``ask`` needs them: one round trip instead of one
         each. Only at the start (nothing spent yet), and only where
@@ -99,13 +99,20 @@ class _Asker:
         counted (``queries``, ``spent``) when ``ask`` takes them, so the
         items and counts are those of asking one by one. The batch's time
         is charged to the budget (``spent``) at once, so a pathological
-        batch ends the later questions early, never later."""
-        if self.run is None or self.spent > 0:
+        batch ends the later questions early, never later. ``later``: also
+        after questions were asked (while the budget lasts), for questions
+        that the answers so far leave open."""
+        if self.run is None or (self.spent > 0 and not later) \
+                or self.spent + self.prepaid >= BUDGET:
             return
-        todo, seen = [], set()
+        # answers already asked ahead count here as known (not in ``ask``,
+        # which takes them in order): a question they settle is not asked
+        ahead = [(h, a) for h, a, _ in self.ready]
+        todo, seen = [], set({tuple(map(id, h)) for h, _ in ahead})
         for hyps in questions:
             key = tuple(map(id, hyps))
-            if not hyps or key in seen or self.covered(hyps) or self.refuted(hyps):
+            if not hyps or key in seen or self.covered(hyps) or self.refuted(hyps) \
+                    or self._settled(hyps, ahead):
                 continue
             q = self.session.query(hyps, ir.FalseF())
             if isinstance(q, SolverResult):
@@ -118,8 +125,20 @@ class _Asker:
         t0 = time.perf_counter()
         answers = self.run([("satisfiable", "z3", q, limit) for _, _, q in todo])
         seconds = time.perf_counter() - t0
-        self.ready = [(hyps, ans, seconds / len(todo)) for (_, hyps, _), ans in zip(todo, answers)]
-        self.prepaid = seconds
+        self.ready += [(hyps, ans, seconds / len(todo)) for (_, hyps, _), ans in zip(todo, answers)]
+        self.prepaid += seconds
+
+    @staticmethod
+    def _settled(hyps: tuple, ahead) -> bool:
+        """Does an answer asked ahead settle ``hyps``: sat for facts that
+        extend them, or unsat for a prefix of them?"""
+        n = len(hyps)
+        for h, ans in ahead:
+            if ans == "sat" and len(h) >= n and all(a is b for a, b in zip(hyps, h)):
+                return True
+            if ans == "unsat" and len(h) <= n and all(a is b or a == b for a, b in zip(h, hyps)):
+                return True
+        return False
 
     def ask(self, hyps: tuple) -> str:
         """"sat", "unsat" or "unknown". A model that needs a stand-in for a
@@ -211,16 +230,6 @@ def check(sites: Sequence[Site], results: Sequence[ObligationResult], timeout: f
     # the first question of each ODE (usually its answer) in one batch
     first = [_ordered(fl, asker)[0] for fl in flows.values() if fl]
     asker.prefetch([fl.base + (fl.runs(0),) for fl in first if fl.runs(0) is not None])
-    ode_items = [_ode_item(group, asker, flows[k]) for k, group in odes.items()]
-    seen = set()
-    for s in sites:
-        if s.kind == "problem" and s.facts not in seen:
-            seen.add(s.facts)
-            items.append(_plain_item("assumptions", s, asker, printer.formula(conj(s.facts))
-                                     if s.facts else "true"))
-    for s in sites:
-        if s.kind == "invariant":
-            items.append(_plain_item("invariant", s, asker, printer.formula(s.formula)))
     # A test is one node of the program; the paths through earlier choices
     # reach it in several states. Case splits decided by an earlier choice
     # (u := 0, then the sign of u - friction) fail on some paths by design:
@@ -229,6 +238,24 @@ def check(sites: Sequence[Site], results: Sequence[ObligationResult], timeout: f
     for s in sites:
         if s.kind == "test":
             tests.setdefault(id(s.formula), []).append(s)
+    problems, seen = [], set()
+    for s in sites:
+        if s.kind == "problem" and s.facts not in seen:
+            seen.add(s.facts)
+            problems.append(s)
+    invariants = [s for s in sites if s.kind == "invariant"]
+    ode_items = [_ode_item(group, asker, flows[k]) for k, group in odes.items()]
+    # then the first question of each assumption, invariant and test that
+    # the ODEs' answers leave open, in a second batch: the questions asked
+    # below one by one, in their order (shorter facts first, so that none
+    # of them settles another that is asked before it)
+    asker.prefetch([s.facts for s in problems] + [s.facts for s in invariants] +
+                   [_longest(g).facts + (_longest(g).at,) for g in tests.values()], later=True)
+    for s in problems:
+        items.append(_plain_item("assumptions", s, asker, printer.formula(conj(s.facts))
+                                 if s.facts else "true"))
+    for s in invariants:
+        items.append(_plain_item("invariant", s, asker, printer.formula(s.formula)))
     tests_ok = unreached = 0
     for group in tests.values():
         item = _test_item(group, asker)
@@ -255,6 +282,11 @@ def _plain_item(check: str, s: Site, asker: _Asker, what: str) -> SanityItem:
                           f"holds vacuously")
     return SanityItem(check, _where(s.path), _clip(what), UNKNOWN,
                       f"{noun}: the solver did not decide satisfiability")
+
+
+def _longest(group: List[Site]) -> Site:
+    """The site of a test that ``_test_item`` asks first."""
+    return sorted(group, key=lambda s: -len(s.facts))[0]
 
 
 def _test_item(group: List[Site], asker: _Asker) -> Optional[SanityItem]:

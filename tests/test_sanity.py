@@ -277,8 +277,10 @@ def test_the_vacuous_mutant_of_model_4_is_flagged(tmp_path):
                                   "3-friction.kyx"])
 def test_batched_first_questions_give_the_items_and_counts_of_one_by_one(name, monkeypatch):
     """The first question of every ODE goes to the solver processes in one
-    batch (``_Asker.prefetch``): the items, counts and queries are those of
-    asking one by one, with fewer round trips."""
+    batch (``_Asker.prefetch``), and then the first questions the ODEs'
+    answers leave open (assumptions, invariants, tests) in another: the
+    items, counts and queries are those of asking one by one, with fewer
+    round trips."""
     from dataclasses import replace
     from drillsmt.backends import worker
     calls = []
@@ -292,7 +294,9 @@ def test_batched_first_questions_give_the_items_and_counts_of_one_by_one(name, m
     [batched] = check_file(str(ENCODINGS / name))
     trips = list(calls)
     calls.clear()
-    monkeypatch.setattr(sanity._Asker, "prefetch", lambda self, questions: None)
+    monkeypatch.setattr(sanity._Asker, "prefetch", lambda self, questions, later=False: None)
     [alone] = check_file(str(ENCODINGS / name))
     assert replace(batched.sanity, seconds=0) == replace(alone.sanity, seconds=0)
-    assert max(trips) == 2 and len(trips) < len(calls), (trips, calls)
+    assert max(trips) >= 2 and len(trips) < len(calls), (trips, calls)
+    # every question asked ahead is one that asking one by one asks
+    assert sum(trips) == sum(calls) == alone.sanity.queries, (trips, calls)
