@@ -60,15 +60,21 @@ def test_finds_the_crossing_of_braking_at_half_B():
 
 
 @pytest.mark.slow
-def test_check_refutes_the_figure_5_variant_by_bmc():
+def test_check_refutes_the_figure_5_variant_and_bmc_finds_its_run():
     # the search near the solver's models found this one only by luck; BMC
-    # finds it from the assumptions, through an exponential flow
-    [r] = check_file(str(ENC / "flawed" / "4-quadratic-bound-both-signs.kyx"))
+    # finds it from the assumptions, through an exponential flow. check
+    # refutes by whichever comes first: an obligation's countermodel that
+    # the exact re-check confirms (which one Z3 gives depends on what its
+    # worker parsed before, here the earlier tests of this process), or BMC
+    path = ENC / "flawed" / "4-quadratic-bound-both-signs.kyx"
+    [r] = check_file(str(path))
     assert r.verdict == Verdict.REFUTED
     c = r.counterexample
-    assert c.obligation == "bmc" and c.genuine and c.run is not None
-    assert "interval" in c.explanation        # exp: outward-rounded intervals
-    fin = {k: _interval(v) for k, v in c.final}
+    assert c.genuine and c.run is not None
+    found = bmc.run(_model(path), bmc.DEFAULT_DEPTH)
+    assert found.status == bmc.FOUND
+    assert "interval" in found.explanation        # exp: outward-rounded intervals
+    fin = {k: _interval(v) for k, v in found.final}
     assert fin["pos"].a > fin["d"].b or \
         (fin["a2"] * fin["Jr"] * fin["w"] / fin["c"]).a > (fin["d"] - fin["pos"]).b
 
