@@ -10,7 +10,7 @@ from conftest import problem
 from drillsmt.checker import check_text
 from drillsmt.dynamics import closedform, execute
 from drillsmt.frontend import ir
-from drillsmt.frontend.parser import parse_formula, parse_program
+from drillsmt.frontend.parser import parse_formula, parse_program, parse_term
 from drillsmt.options import Options
 from drillsmt.verdict import Verdict
 
@@ -103,3 +103,16 @@ def test_a_closed_form_of_thousands_of_monomials_is_evaluated_not_a_crash():
     c = execute.confirm(prog, dict(start), [("ode", Fraction(1))],
                         violates=parse_formula("z <= 1"))
     assert c.ok or "too deeply nested" in c.why
+
+
+def test_a_symbolic_flow_too_large_to_solve_quickly_has_no_general_solution():
+    # z's integrand has 248 monomials over the rates p - q, p*q and p + q:
+    # the exact solver spent minutes in gcds (BMC's solve_cases, bounded by
+    # no query's time limit: `check --timeout 5` took 150 s); with the
+    # inputs fixed the flow is still solved
+    field = {"x": parse_term("(p - q)*x - 2 + q"), "y": parse_term("p*q*y - 2*x"),
+             "z": parse_term("(p + q)*z - 2*y*y + 1/2*y*x")}
+    assert closedform.solve_cases(field, ["x", "y", "z"]) is None
+    ode = ir.ODE(tuple(field.items()))
+    form = closedform.exact_closed_form(ode, {"p": Fraction(1), "q": Fraction(1, 2)})
+    assert form is not None and form.kind == "exponential"

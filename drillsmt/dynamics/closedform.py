@@ -61,6 +61,10 @@ from . import rigorous
 from .rigorous import NotRigorous, NotSimulable
 
 TIME_NAME = "t#"                 # '#': never a .kyx name
+# monomials an integrand with symbolic inputs may have (the drill's have 4;
+# 248 over the rates p - q, p*q, p + q took 20 s of exact gcds, which no
+# query's time limit bounds): beyond, no general solution (BMC says so)
+MAX_SYMBOLIC_TERMS = 64
 TIME = ir.Var(TIME_NAME)
 
 
@@ -381,6 +385,10 @@ def _integral(g: Rat, exps: _Exps) -> Rat:
     ``T^(k+1)/(k+1)`` for r = 0 (``integral_exp_poly``, the same formula)."""
     t = Rat.var(TIME_NAME)
     total = Rat.const(0)
+    # the monomials grouped by (exponential, power of s) first: polynomial
+    # sums are cheap, while every sum of rational functions reduces by a
+    # gcd (thousands of monomials over symbolic rates took minutes)
+    groups: Dict[tuple, Poly] = {}
     for m, c in g.num.terms.items():
         k = 0
         e_sym = None
@@ -394,7 +402,9 @@ def _integral(g: Rat, exps: _Exps) -> Rat:
                 e_sym = v
             else:
                 rest.append((v, n))
-        coeff = Rat(Poly({tuple(rest): c}))
+        groups[(e_sym, k)] = groups.get((e_sym, k), Poly({})) + Poly({tuple(rest): c})
+    for (e_sym, k), p in groups.items():
+        coeff = Rat(p)
         if e_sym is None:
             total = total + coeff * t ** (k + 1) * Rat.const(Fraction(1, k + 1))
             continue
@@ -447,6 +457,8 @@ def _solve_rat(field: Dict[str, ir.Term], xs: List[str], symbolic: bool
             if a.symbols() & state or (a.symbols() and not symbolic):
                 return None            # the coefficient depends on the state
             g = _subst(fx.coeff(x, 0), sol, exps)
+            if symbolic and len(g.num.terms) > MAX_SYMBOLIC_TERMS:
+                return None            # minutes of gcds over the inputs' rates
             if a.is_zero():
                 sol[x] = exps.normal(Rat.var(x) + _integral(g, exps))
             else:
