@@ -116,3 +116,53 @@ def test_a_symbolic_flow_too_large_to_solve_quickly_has_no_general_solution():
     ode = ir.ODE(tuple(field.items()))
     form = closedform.exact_closed_form(ode, {"p": Fraction(1), "q": Fraction(1, 2)})
     assert form is not None and form.kind == "exponential"
+
+
+def _random_triangular(rng):
+    """A random triangular system of 1 to 3 variables: x_i' = a*x_i plus
+    rational multiples of earlier variables and their products, rates
+    repeated often (t*e^(rt) terms) and cancelling in products."""
+    from drillsmt.frontend.parser import parse_term as term
+    rates = ["0", "-1", "-1", "1/2", "-1/2", "2", "-3/2"]
+    xs = ["x", "y", "z"][:rng.choice([1, 2, 3])]
+    eqs = []
+    for i, x in enumerate(xs):
+        rhs = f"({rng.choice(rates)})*{x}"
+        for _ in range(rng.randint(0, 2)):
+            k = f"({rng.randint(-3, 3)}/{rng.randint(1, 3)})"
+            other = "1"
+            if i and rng.random() < 0.8:
+                other = rng.choice(xs[:i])
+                if rng.random() < 0.3:
+                    other += "*" + rng.choice(xs[:i])
+            rhs += f" + {k}*{other}"
+        eqs.append((x, term(rhs)))
+    return xs, tuple(eqs)
+
+
+def test_random_closed_forms_agree_with_a_numerical_integration():
+    # seed fixed; 30 systems, each closed form (exact, verified) evaluated
+    # rigorously at one time against scipy's solve_ivp at 1e-10
+    import random
+
+    from scipy.integrate import solve_ivp
+
+    from drillsmt.dynamics import arith, rigorous
+    rng = random.Random(20261218)
+    for _ in range(30):
+        xs, eqs = _random_triangular(rng)
+        form = closedform.exact_closed_form(ir.ODE(eqs), {})
+        assert form is not None, eqs
+        start = {x: Fraction(rng.randint(-4, 4), rng.randint(1, 3)) for x in xs}
+        tau = rng.choice([Fraction(1, 3), Fraction(1), Fraction(2)])
+
+        def field(t, s):
+            env = dict(zip(xs, (float(v) for v in s)))
+            return [arith.fterm(e, env) for _, e in eqs]
+        ref = solve_ivp(field, (0, float(tau)), [float(start[x]) for x in xs],
+                        rtol=1e-10, atol=1e-12).y[:, -1]
+        at = dict(start)
+        at[closedform.TIME_NAME] = tau
+        for (x, e), want in zip(form.exprs, ref):
+            got = float(rigorous.to_interval(rigorous.rterm(e, at)).mid)
+            assert abs(got - want) <= 1e-6 * (1 + abs(want)), (eqs, start, tau, x)
