@@ -14,6 +14,7 @@ false): numpy is imported when an array, a numpy scalar or a function
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import Dict, Optional
 
@@ -76,12 +77,32 @@ def _power(a: float, b: float) -> float:
     return math.nan if isinstance(r, complex) else r
 
 
-def _fmax(a: float, b: float) -> float:
-    return math.nan if a != a or b != b else max(a, b)
+def _quiet(*xs):
+    """Where numpy computes (arrays, numpy scalars): its warnings for x/0,
+    overflow and nan silenced, as the float mode reads inf and nan itself;
+    plain floats raise none."""
+    return contextlib.nullcontext() if _plain(*xs) else np.errstate(all="ignore")
+
+
+def _binop(op: str, a, b):
+    """``a op b`` with numpy's float semantics, plain floats or numpy."""
+    if op in ir.RING:
+        return ir.RING[op](a, b)
+    if _plain(a, b):
+        return _divide(float(a), float(b)) if op == "/" else _power(a, b)
+    return np.divide(a, b) if op == "/" else np.power(a, b)
+
+
+def _maximum(a, b):
+    """max with nan winning, as numpy.maximum."""
+    if _plain(a, b):
+        return math.nan if a != a or b != b else max(a, b)
+    return np.maximum(a, b)
 
 
 def fterm(t: ir.Term, env: Dict[str, object]):
-    """A term in floats (numpy arrays broadcast)."""
+    """A term in floats: a float, or a numpy array where the environment
+    holds arrays (broadcast)."""
     if isinstance(t, ir.Number):
         return float(t.value)
     if isinstance(t, ir.Var):
@@ -91,35 +112,18 @@ def fterm(t: ir.Term, env: Dict[str, object]):
             raise NotSimulable(f"no value for {t.name}") from None
     if isinstance(t, ir.Neg):
         return -fterm(t.arg, env)
-    if isinstance(t, ir.BinOp):
+    if isinstance(t, ir.BinOp) and t.op in _OPS:
         a, b = fterm(t.left, env), fterm(t.right, env)
-        if _plain(a, b):
-            if t.op == "+":
-                return a + b
-            if t.op == "-":
-                return a - b
-            if t.op == "*":
-                return a * b
-            if t.op == "/":
-                return _divide(float(a), float(b))
-            if t.op == "^":
-                return _power(a, b)
-        with np.errstate(all="ignore"):
-            if t.op == "+":
-                return a + b
-            if t.op == "-":
-                return a - b
-            if t.op == "*":
-                return a * b
-            if t.op == "/":
-                return np.divide(a, b)
-            if t.op == "^":
-                return np.power(a, b)
+        with _quiet(a, b):
+            return _binop(t.op, a, b)
     if isinstance(t, ir.FuncApp) and t.name in _NP_FUNCS:
         with np.errstate(all="ignore"):
             return getattr(np, _NP_FUNCS[t.name])(*[fterm(a, env) for a in t.args])
     raise NotSimulable(f"cannot simulate {type(t).__name__} "
                        f"{getattr(t, 'name', '')}".rstrip())
+
+
+_OPS = ("+", "-", "*", "/", "^")
 
 
 def fmag(t: ir.Term, env: Dict[str, object], scale: Optional[Dict[str, float]] = None):
@@ -129,43 +133,41 @@ def fmag(t: ir.Term, env: Dict[str, object], scale: Optional[Dict[str, float]] =
     if isinstance(t, ir.Number):
         return abs(float(t.value))
     if isinstance(t, ir.Var):
-        v = fterm(t, env)
-        v = abs(v) if _plain(v) else np.abs(v)
+        v = abs(fterm(t, env))
         # a value computed along a flow carries the rounding of the larger
         # values it came from (w -> 0 from w0): ``scale`` gives that size
-        if scale and t.name in scale:
-            s = scale[t.name]
-            return _fmax(v, s) if _plain(v, s) else np.maximum(v, s)
-        return v
+        return _maximum(v, scale[t.name]) if scale and t.name in scale else v
     if isinstance(t, ir.Neg):
         return fmag(t.arg, env, scale)
-    if isinstance(t, ir.BinOp) and t.op in ("+", "-", "*", "/", "^"):
+    if isinstance(t, ir.BinOp) and t.op in _OPS:
         a = fmag(t.left, env, scale)
-        b = fterm(t.right, env) if t.op in ("/", "^") else fmag(t.right, env, scale)
-        if _plain(a, b):
-            if t.op in ("+", "-"):
-                return a + b
-            if t.op == "*":
-                return a * b
-            if t.op == "/":
-                return _divide(float(a), float(abs(b)))
-            return _power(a, b)
-        with np.errstate(all="ignore"):
-            if t.op in ("+", "-"):
-                return a + b
-            if t.op == "*":
-                return a * b
-            if t.op == "/":
-                return np.divide(a, np.abs(b))
-            return np.power(a, b)
-    v = fterm(t, env)
-    return abs(v) if _plain(v) else np.abs(v)
+        if t.op in ("/", "^"):
+            b = fterm(t.right, env)
+            op, b = t.op, (abs(b) if t.op == "/" else b)
+        else:
+            op, b = ("*" if t.op == "*" else "+"), fmag(t.right, env, scale)
+        with _quiet(a, b):
+            return _binop(op, a, b)
+    return abs(fterm(t, env))
 
 
-_FCMP = {"=": "equal", "!=": "not_equal", "<": "less", "<=": "less_equal",
-         ">": "greater", ">=": "greater_equal"}
-_PYCMP = {"=": lambda a, b: a == b, "!=": lambda a, b: a != b, "<": lambda a, b: a < b,
-          "<=": lambda a, b: a <= b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b}
+_CMP = {"=": lambda a, b: a == b, "!=": lambda a, b: a != b, "<": lambda a, b: a < b,
+        "<=": lambda a, b: a <= b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b}
+
+
+def _within(op: str, a, b, slack):
+    """``a op b`` up to rounding ``slack`` (``fformula``), floats or arrays."""
+    if op == "<=":
+        return a <= b + slack
+    if op == ">=":
+        return a >= b - slack
+    if op == "<":
+        return a < b - slack
+    if op == ">":
+        return a > b + slack
+    if op == "=":
+        return abs(a - b) <= slack
+    return abs(a - b) > slack
 
 
 def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0,
@@ -186,36 +188,12 @@ def fformula(f: ir.Formula, env: Dict[str, object], tol: float = 0.0,
         return False
     if isinstance(f, ir.Cmp):
         a, b = fterm(f.left, env), fterm(f.right, env)
-        if tol:
-            slack = tol * (fmag(f.left, env, scale) + fmag(f.right, env, scale))
-        if _plain(a, b) and (not tol or _plain(slack)):
-            if not tol:
-                return _PYCMP[f.op](a, b)
-            if f.op == "<=":
-                return a <= b + slack
-            if f.op == ">=":
-                return a >= b - slack
-            if f.op == "<":
-                return a < b - slack
-            if f.op == ">":
-                return a > b + slack
-            if f.op == "=":
-                return abs(a - b) <= slack
-            return abs(a - b) > slack
-        with np.errstate(invalid="ignore"):
-            if tol:
-                if f.op == "<=":
-                    return np.less_equal(a, b + slack)
-                if f.op == ">=":
-                    return np.greater_equal(a, b - slack)
-                if f.op == "<":
-                    return np.less(a, b - slack)
-                if f.op == ">":
-                    return np.greater(a, b + slack)
-                if f.op == "=":
-                    return np.less_equal(np.abs(a - b), slack)
-                return np.greater(np.abs(a - b), slack)
-            return getattr(np, _FCMP[f.op])(a, b)
+        if not tol:
+            with _quiet(a, b):
+                return _CMP[f.op](a, b)
+        slack = tol * (fmag(f.left, env, scale) + fmag(f.right, env, scale))
+        with _quiet(a, b, slack):
+            return _within(f.op, a, b, slack)
     if isinstance(f, ir.Not):
         a = fformula(f.arg, env, tol, scale)
         return (not a) if _plain(a) else np.logical_not(a)
