@@ -82,14 +82,19 @@ class _Asker:
         self.ready: List[tuple] = []
         self.prepaid = 0.0
 
-    def covered(self, hyps: tuple) -> bool:
+    def covered(self, hyps: tuple, sat=None) -> bool:
+        """Do facts known satisfiable (``sat``, default ``self.sat``) extend
+        ``hyps``?"""
         n = len(hyps)
-        return any(len(h) >= n and all(a is b for a, b in zip(hyps, h)) for h in self.sat)
+        return any(len(h) >= n and all(a is b for a, b in zip(hyps, h))
+                   for h in (self.sat if sat is None else sat))
 
-    def refuted(self, hyps: tuple) -> bool:
+    def refuted(self, hyps: tuple, unsat=None) -> bool:
+        """Is a prefix of ``hyps`` known unsatisfiable (``unsat``, default
+        ``self.unsat``)?"""
         n = len(hyps)
         return any(len(u) <= n and all(a is b or a == b for a, b in zip(u, hyps))
-                   for u in self.unsat)
+                   for u in (self.unsat if unsat is None else unsat))
 
     def prefetch(self, questions, later: bool = False) -> None:
         """Ask ``questions`` (tuples of facts) in one batch of the solver
@@ -107,12 +112,12 @@ class _Asker:
             return
         # answers already asked ahead count here as known (not in ``ask``,
         # which takes them in order): a question they settle is not asked
-        ahead = [(h, a) for h, a, _ in self.ready]
-        todo, seen = [], set({tuple(map(id, h)) for h, _ in ahead})
+        sat = self.sat + [h for h, a, _ in self.ready if a == "sat"]
+        unsat = self.unsat + [h for h, a, _ in self.ready if a == "unsat"]
+        todo, seen = [], {tuple(map(id, h)) for h, _, _ in self.ready}
         for hyps in questions:
             key = tuple(map(id, hyps))
-            if not hyps or key in seen or self.covered(hyps) or self.refuted(hyps) \
-                    or self._settled(hyps, ahead):
+            if not hyps or key in seen or self.covered(hyps, sat) or self.refuted(hyps, unsat):
                 continue
             q = self.session.query(hyps, ir.FalseF())
             if isinstance(q, SolverResult):
@@ -121,24 +126,12 @@ class _Asker:
             todo.append((key, hyps, q))
         if len(todo) < 2:
             return
-        limit = min(self.timeout, BUDGET)
+        limit = min(self.timeout, BUDGET - self.spent - self.prepaid)   # what is left of it
         t0 = time.perf_counter()
         answers = self.run([("satisfiable", "z3", q, limit) for _, _, q in todo])
         seconds = time.perf_counter() - t0
         self.ready += [(hyps, ans, seconds / len(todo)) for (_, hyps, _), ans in zip(todo, answers)]
         self.prepaid += seconds
-
-    @staticmethod
-    def _settled(hyps: tuple, ahead) -> bool:
-        """Does an answer asked ahead settle ``hyps``: sat for facts that
-        extend them, or unsat for a prefix of them?"""
-        n = len(hyps)
-        for h, ans in ahead:
-            if ans == "sat" and len(h) >= n and all(a is b for a, b in zip(hyps, h)):
-                return True
-            if ans == "unsat" and len(h) <= n and all(a is b or a == b for a, b in zip(h, hyps)):
-                return True
-        return False
 
     def ask(self, hyps: tuple) -> str:
         """"sat", "unsat" or "unknown". A model that needs a stand-in for a
